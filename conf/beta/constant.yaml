@@ -1,0 +1,4 @@
+# The same beta in every iteration (beta.value).
+schedule: constant
+value: 0.5
+mode: coin

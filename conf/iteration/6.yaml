@@ -1,0 +1,5 @@
+# Iteration 6 of I2SL. beta comes from the beta group's schedule (beta=exponential: e^{-decay (i-1)}).
+index: 6
+episodes: 128
+worlds: 128
+init_from: previous

@@ -1,0 +1,6 @@
+# Adam (0.9, 0.999, 1e-8), lr 1e-3, batch 32 (paper), 80/20 split by episode, early stopping.
+lr: 1.0e-3
+batch_size: 32
+max_epochs: 30
+patience: 4
+val_fraction: 0.2

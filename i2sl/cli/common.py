@@ -1,0 +1,91 @@
+"""What every command shares: compose, record a run, write atomically, one-line errors."""
+
+from __future__ import annotations
+
+import sys
+import time
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from i2sl.config.compose import load_config, to_yaml
+from i2sl.config.schema import I2SLConfig
+from i2sl.errors import UserError
+
+err_console = Console(stderr=True)
+console = Console()
+STATE: dict[str, bool] = {"debug": False}
+
+EXIT_USER = 2
+
+
+def fail(message: str) -> None:
+    """Print one line and exit 2 (user error)."""
+    err_console.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    raise typer.Exit(EXIT_USER)
+
+
+def progress_bar(label: str, total: int | None) -> Progress:
+    """A rich progress bar on stderr (quiet when stderr is not a terminal)."""
+    return Progress(TextColumn(label), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    console=err_console, transient=True, disable=not err_console.is_terminal)
+
+
+def guarded(fn: Callable[[], Any]) -> Any:
+    """Run ``fn``; user errors become one line and exit 2, Ctrl-C a clean message and exit 130."""
+    try:
+        return fn()
+    except UserError as exc:
+        if STATE["debug"]:
+            traceback.print_exc()
+        fail(str(exc))
+    except KeyboardInterrupt:
+        err_console.print("interrupted: stopped cleanly; no partial output was kept")
+        raise typer.Exit(130) from None
+    except typer.Exit:
+        raise
+    except Exception:
+        if STATE["debug"]:
+            raise
+        err_console.print("internal error (a bug in i2sl, not in your input); traceback:")
+        traceback.print_exc()
+        raise typer.Exit(1) from None
+
+
+def run_command(command: str, overrides: list[str] | None, body: Callable[[I2SLConfig, str, Any], dict | None],
+                *, defaults: list[str] | None = None) -> dict | None:
+    """Compose the config, open a ledger run, call ``body(cfg, config_yaml, run)``, close the run.
+
+    User errors are raised before anything is written, or discard the run record.
+    """
+    from i2sl.ledger.runs import start_run
+
+    overrides = list(overrides or [])
+
+    def go() -> dict | None:
+        cfg, raw = load_config(overrides, defaults)
+        config_yaml = to_yaml(raw)
+        t0 = time.perf_counter()
+        with start_run(Path(cfg.paths.runs), command, config=_plain(raw), overrides=overrides,
+                       seed=cfg.seed, argv=sys.argv) as run:
+            result = body(cfg, config_yaml, run)
+        err_console.print(f"[dim]{command} took {time.perf_counter() - t0:.1f} s; run {run.run_id}[/]")
+        return result
+
+    return guarded(go)
+
+
+def _plain(raw: Any) -> dict:
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(raw, resolve=True)  # type: ignore[return-value]
+
+
+def out_dir(cfg: I2SLConfig, run: Any) -> Path:
+    """The command's output directory: ``out=`` or runs/<run id>/."""
+    return Path(cfg.out) if cfg.out else Path(cfg.paths.runs) / run.run_id

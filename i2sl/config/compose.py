@@ -1,0 +1,123 @@
+"""Compose a validated :class:`I2SLConfig` from ``key=value`` overrides (Hydra Compose API).
+
+Hydra's compose does not change the working directory or create output directories; run
+directories are managed by the caller. Sweeps (``-m a=1,2``) are expanded here with Hydra's own
+override parser, since compose has no ``--multirun``.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import HydraException
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from i2sl.config.schema import I2SLConfig, register
+from i2sl.errors import ConfigError
+
+CONF_DIR = Path(os.environ.get("I2SL_CONF", Path(__file__).resolve().parents[2] / "conf"))
+GROUPS = ("sim", "swarm", "sensor", "flocking", "leader", "experiment", "iteration", "beta", "model", "trainer")
+
+
+def _group_options(group: str) -> list[str]:
+    return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
+
+
+def normalize_overrides(overrides: list[str]) -> list[str]:
+    """Quote numeric group choices (``iteration=2`` -> ``iteration='2'``) and check group names.
+
+    Hydra parses ``iteration=2`` as the integer 2 and refuses it as a group choice; users still
+    type it, so it is mapped to the group option here.
+    """
+    out = []
+    for ov in overrides:
+        key, sep, value = ov.partition("=")
+        bare = key.lstrip("+~")
+        if sep and bare in GROUPS and "," not in value:
+            v = value.strip().strip("'\"")
+            options = _group_options(bare)
+            if v not in options:
+                shown = ", ".join(options)
+                what = "iteration" if bare == "iteration" else f"{bare} option"
+                raise ConfigError(f"{bare}={v!r}: unknown {what} (choose from: {shown})")
+            ov = f"{key}='{v}'" if v.isdigit() else f"{key}={v}"
+        out.append(ov)
+    return out
+
+
+def _one_line(exc: BaseException) -> str:
+    """One line naming the offending key, from a Hydra/OmegaConf error (or its cause)."""
+    inner = exc.__cause__ if isinstance(exc.__cause__, OmegaConfBaseException) else exc
+    lines = [ln.strip() for ln in str(inner).strip().splitlines() if ln.strip()]
+    head = lines[0] if lines else type(inner).__name__
+    key = next((ln.split(":", 1)[1].strip() for ln in lines if ln.startswith("full_key:")), None)
+    if type(inner).__name__ in ("ConfigAttributeError", "ConfigKeyError") and key:
+        return f"{key}: unknown config key"
+    return f"{key}: {head}" if key else head
+
+
+def compose_raw(overrides: list[str], config_name: str = "config") -> DictConfig:
+    """Compose the DictConfig (types and keys checked by the schema, ranges not yet)."""
+    register()
+    try:
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            return compose(config_name=config_name, overrides=normalize_overrides(overrides))
+    except ConfigError:
+        raise
+    except (HydraException, OmegaConfBaseException, ValueError) as exc:
+        raise ConfigError(_one_line(exc)) from None
+
+
+def to_config(cfg: DictConfig) -> I2SLConfig:
+    """Instantiate the dataclasses (their ``__post_init__`` checks every range)."""
+    try:
+        obj = OmegaConf.to_object(cfg)
+    except ConfigError:
+        raise
+    except OmegaConfBaseException as exc:
+        cause = exc.__cause__ or exc.__context__
+        if isinstance(cause, ConfigError):
+            raise cause from None
+        raise ConfigError(_one_line(exc)) from None
+    assert isinstance(obj, I2SLConfig)
+    return obj
+
+
+def load_config(overrides: list[str], defaults: list[str] | None = None) -> tuple[I2SLConfig, DictConfig]:
+    """Compose and validate.
+
+    Args:
+        overrides: the user's ``key=value`` overrides (win over ``defaults``).
+        defaults: command-specific overrides applied first (e.g. ``experiment=collect``),
+            dropped where the user overrides the same key.
+
+    Returns:
+        the validated config object and the resolved DictConfig (for saving).
+    """
+    user_keys = {o.partition("=")[0].lstrip("+~") for o in overrides}
+    pre = [d for d in (defaults or []) if d.partition("=")[0] not in user_keys]
+    raw = compose_raw(pre + list(overrides))
+    return to_config(raw), raw
+
+
+def expand_sweep(overrides: list[str]) -> list[list[str]]:
+    """Cartesian product of ``key=a,b`` sweep overrides (Hydra's parser, as ``--multirun`` would)."""
+    parsed = OverridesParser.create().parse_overrides(overrides=overrides)
+    axes = []
+    for ov in parsed:
+        key = ov.get_key_element()
+        if ov.is_sweep_override():
+            axes.append([f"{key}={v}" for v in ov.sweep_string_iterator()])
+        else:
+            axes.append([f"{key}={ov.get_value_element_as_str()}"])
+    return [list(c) for c in itertools.product(*axes)]
+
+
+def to_yaml(cfg: DictConfig) -> str:
+    """The resolved config as YAML (saved beside every output)."""
+    return OmegaConf.to_yaml(cfg, resolve=True)

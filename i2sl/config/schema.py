@@ -1,0 +1,86 @@
+"""The root structured config, assembled from each module's dataclass and registered with Hydra.
+
+YAML files under ``conf/`` only select and override; every key and type is declared here or in
+the module configs, so an unknown key or a wrong type is an error at composition time, and each
+dataclass's ``__post_init__`` rejects out-of-range values once the config is instantiated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from hydra.core.config_store import ConfigStore
+
+from i2sl.errors import check
+from i2sl.flocking.config import FlockingConfig
+from i2sl.policy.config import ModelConfig, TrainerConfig
+from i2sl.rollout.config import (
+    CONTROLLERS,
+    BetaConfig,
+    CollectConfig,
+    ExperimentConfig,
+    IterationConfig,
+    LeaderConfig,
+)
+from i2sl.sensors.config import SensorConfig
+from i2sl.sim.config import SimConfig, SwarmConfig
+
+
+@dataclass(kw_only=True)
+class PathsConfig:
+    """Where artifacts live (relative paths are relative to the working directory)."""
+
+    runs: str = "runs"  # run ledger and default output directories
+    datasets: str = "datasets"  # versioned parquet datasets
+    models: str = "models"  # trained checkpoints, models/iter<i>/
+
+
+@dataclass(kw_only=True)
+class EvaluateConfig:
+    """Evaluation flights (i2sl evaluate)."""
+
+    flights: int = 20  # seeded flights per (experiment, spawn) cell
+    experiments: list[str] = field(default_factory=lambda: ["zigzag", "square"])  # leader paths flown
+    spawns: list[str] = field(default_factory=lambda: ["line", "random"])  # spawn kinds flown
+    controllers: list[str] = field(default_factory=lambda: ["learned", "oracle", "inverted"])  # compared
+    rrd: bool = True  # one .rrd per flight
+    figures: bool = True  # trajectory and distance figures of the first flight of each cell
+
+    def __post_init__(self) -> None:
+        check(self.flights >= 1, "evaluate.flights", self.flights, "must be >= 1")
+        for c in self.controllers:
+            check(c in CONTROLLERS, "evaluate.controllers", c, f"must be among {CONTROLLERS}")
+        for s in self.spawns:
+            check(s in ("line", "random"), "evaluate.spawns", s, "must be among ('line', 'random')")
+        for x in self.experiments:
+            check(x in ("zigzag", "square"), "evaluate.experiments", x, "must be among ('zigzag', 'square')")
+
+
+@dataclass(kw_only=True)
+class I2SLConfig:
+    """Everything one i2sl command needs."""
+
+    seed: int = 0  # root seed; every generator is derived from it with SeedSequence.spawn
+    out: str | None = None  # output directory of the command (default: runs/<run id>/)
+    controller: str = "oracle"  # follower controller of a flight: "oracle", "learned" or "inverted"
+    sim: SimConfig = field(default_factory=SimConfig)
+    swarm: SwarmConfig = field(default_factory=SwarmConfig)
+    leader: LeaderConfig = field(default_factory=LeaderConfig)
+    flocking: FlockingConfig = field(default_factory=FlockingConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
+    iteration: IterationConfig = field(default_factory=IterationConfig)
+    beta: BetaConfig = field(default_factory=BetaConfig)
+    collect: CollectConfig = field(default_factory=CollectConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    trainer: TrainerConfig = field(default_factory=TrainerConfig)
+    evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
+    paths: PathsConfig = field(default_factory=PathsConfig)
+
+    def __post_init__(self) -> None:
+        check(self.controller in CONTROLLERS, "controller", self.controller, f"must be one of {CONTROLLERS}")
+
+
+def register() -> None:
+    """Register the schema so ``conf/config.yaml`` can start its defaults with ``base_config``."""
+    ConfigStore.instance().store(name="base_config", node=I2SLConfig)

@@ -1,0 +1,60 @@
+"""Structured configs of the learned controller and its trainer. Stdlib only (no torch here)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from i2sl.errors import check
+
+ARCHITECTURES = ("paper", "set")
+ACTIVATIONS = ("sigmoid", "relu", "tanh", "silu")
+ANGLE_ENCODINGS = ("raw", "sincos")
+
+
+@dataclass(kw_only=True)
+class ModelConfig:
+    """F1 (leader readings -> migration) and F2 (other followers' readings -> Reynolds)."""
+
+    name: str = "set"  # "paper" (one MLP over the concatenated input) or "set" (shared per-neighbour net, averaged)
+    history: int = 5  # states per input window, s_{t-4..t} (paper eq. 10)
+    hidden: int = 256  # hidden units per layer (paper: 256)
+    layers: int = 2  # hidden layers (paper: 2)
+    activation: str = "sigmoid"  # hidden activation (paper: sigmoid)
+    dropout: float = 0.5  # dropout over the concatenated input (paper: 0.5)
+    angle_encoding: str = "raw"  # "raw" angles (paper) or "sincos"
+
+    def __post_init__(self) -> None:
+        check(self.name in ARCHITECTURES, "model.name", self.name, f"must be one of {ARCHITECTURES}")
+        check(self.history >= 1, "model.history", self.history, "must be >= 1")
+        check(self.hidden >= 1, "model.hidden", self.hidden, "must be >= 1")
+        check(self.layers >= 1, "model.layers", self.layers, "must be >= 1")
+        check(self.activation in ACTIVATIONS, "model.activation", self.activation, f"must be one of {ACTIVATIONS}")
+        check(0 <= self.dropout < 1, "model.dropout", self.dropout, "must be in [0, 1)")
+        check(self.angle_encoding in ANGLE_ENCODINGS, "model.angle_encoding", self.angle_encoding,
+              f"must be one of {ANGLE_ENCODINGS}")
+
+
+@dataclass(kw_only=True)
+class TrainerConfig:
+    """Adam with the paper's settings, an 80/20 split by episode and early stopping."""
+
+    lr: float = 1e-3  # Adam learning rate (paper: 1e-3)
+    beta1: float = 0.9  # Adam beta1 (paper)
+    beta2: float = 0.999  # Adam beta2 (paper)
+    eps: float = 1e-8  # Adam epsilon (paper)
+    batch_size: int = 32  # minibatch size (paper: 32)
+    max_epochs: int = 30  # epoch cap
+    patience: int = 4  # early stopping: epochs without validation improvement
+    val_fraction: float = 0.2  # share of episodes held out for validation (paper: 20 %)
+    max_samples: int = 0  # cap on training windows per epoch (0 = all)
+
+    def __post_init__(self) -> None:
+        check(self.lr > 0, "trainer.lr", self.lr, "must be > 0")
+        check(0 <= self.beta1 < 1, "trainer.beta1", self.beta1, "must be in [0, 1)")
+        check(0 <= self.beta2 < 1, "trainer.beta2", self.beta2, "must be in [0, 1)")
+        check(self.eps > 0, "trainer.eps", self.eps, "must be > 0")
+        check(self.batch_size >= 1, "trainer.batch_size", self.batch_size, "must be >= 1")
+        check(self.max_epochs >= 1, "trainer.max_epochs", self.max_epochs, "must be >= 1")
+        check(self.patience >= 1, "trainer.patience", self.patience, "must be >= 1")
+        check(0 < self.val_fraction < 1, "trainer.val_fraction", self.val_fraction, "must be in (0, 1)")
+        check(self.max_samples >= 0, "trainer.max_samples", self.max_samples, "must be >= 0")

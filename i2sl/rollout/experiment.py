@@ -1,0 +1,63 @@
+"""Seeded flights of an experiment, accumulated into a :class:`FlightLog`."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from i2sl.control.interface import ReadingsController, TruthController
+from i2sl.rollout.config import ExperimentConfig
+from i2sl.rollout.flight import StepRecord, controller_policy, run_flights
+from i2sl.rollout.log import FlightLog
+from i2sl.rollout.world import World
+from i2sl.sim.metrics import STEP_METRICS
+from i2sl.sim.spawn import spawn
+
+
+class _Accumulator:
+    """Sink that keeps every step (flights are short; collection streams instead)."""
+
+    def __init__(self) -> None:
+        self.records: list[StepRecord] = []
+
+    def __call__(self, rec: StepRecord) -> None:
+        self.records.append(rec)
+
+
+def fly_experiment(world: World, controller: TruthController | ReadingsController, exp: ExperimentConfig,
+                   rng: np.random.Generator, seed: int,
+                   on_progress: Callable[[int], None] | None = None) -> FlightLog:
+    """Fly ``exp.flights`` flights as parallel worlds and log them.
+
+    Args:
+        world: the world (its leader config selects the pilot).
+        controller: the followers' controller.
+        exp: experiment config (flights, tail, limits).
+        rng: generator, derived from the run's root seed.
+        seed: the root seed, recorded per flight as ``seed + index``.
+        on_progress: called with the step index.
+    """
+    e = exp.flights
+    start, _ = spawn(e, world.swarm, world.sim.takeoff_altitude_m, rng)
+    controller.reset(e)
+    sink = _Accumulator()
+    history = getattr(controller, "history", 5)
+    end = run_flights(world, controller_policy(controller), start, rng, history=history,
+                      max_duration_s=exp.max_duration_s, tail_s=exp.tail_s,
+                      stop_on_collision=exp.stop_on_collision, stop_on_separation=exp.stop_on_separation,
+                      on_step=sink, on_progress=on_progress)
+    recs = sink.records
+    return FlightLog(
+        t=np.array([r.t for r in recs]),
+        pos=np.stack([r.pos for r in recs]),
+        vel=np.stack([r.vel for r in recs]),
+        cmd=np.stack([r.cmd for r in recs]),
+        readings=np.stack([r.readings for r in recs]),
+        alive=np.stack([r.alive for r in recs]),
+        metrics={name: np.stack([r.metrics[name] for r in recs]) for name in STEP_METRICS},
+        controller=controller.name,
+        seeds=seed + np.arange(e),
+        takeoff_s=end.takeoff_s,
+        end_reason=end.reason,
+    )

@@ -1,0 +1,142 @@
+"""The flight loop: take-off, head start, then followers under a policy until the flight ends."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from i2sl.control.interface import ReadingsController, TruthController, TruthView
+from i2sl.control.readings import ReadingWindow
+from i2sl.rollout.pilot import make_pilot, pilot_command
+from i2sl.rollout.world import ReadingBuffer, World, take_off
+from i2sl.sim.dynamics import step
+from i2sl.sim.metrics import step_metrics
+
+EXPERT, LEARNER, HOLD = 0, 1, 2
+EXECUTED_BY = ("expert", "learner", "hold")
+
+# A follower policy maps what the world offers to (setpoints (E, F, 3) [m/s], who flew (E, F) codes).
+FollowerPolicy = Callable[[TruthView, ReadingWindow, np.random.Generator], tuple[np.ndarray, np.ndarray]]
+
+
+def controller_policy(controller: TruthController | ReadingsController) -> FollowerPolicy:
+    """Wrap a controller as a follower policy; a controller sees only what its type allows."""
+    code = EXPERT if isinstance(controller, TruthController) else LEARNER
+
+    def policy(truth: TruthView, window: ReadingWindow, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        if isinstance(controller, TruthController):
+            cmd = controller.command(truth)
+        else:
+            cmd = controller.command(window)
+        return cmd, np.full(cmd.shape[:2], code, dtype=np.int8)
+
+    return policy
+
+
+@dataclass(frozen=True, slots=True)
+class StepRecord:
+    """What one control step of E worlds produced (handed to the sink, then dropped).
+
+    Attributes:
+        k: control step index; t = k / control_hz [s] since the end of take-off.
+        t: time [s].
+        pos: (E, N, 3) positions [m] the commands were computed from.
+        vel: (E, N, 3) velocities [m/s].
+        cmd: (E, N, 3) velocity setpoints [m/s] (leader from its pilot, followers from the policy).
+        readings: (E, F, N, 4) float32 readings at this step.
+        executed_by: (E, F) int8 EXPERT / LEARNER / HOLD.
+        alive: (E,) bool, the flight is still going at this step.
+        metrics: per-step metrics, each (E,).
+    """
+
+    k: int
+    t: float
+    pos: np.ndarray
+    vel: np.ndarray
+    cmd: np.ndarray
+    readings: np.ndarray
+    executed_by: np.ndarray
+    alive: np.ndarray
+    metrics: dict[str, np.ndarray]
+
+
+@dataclass(frozen=True, slots=True)
+class FlightEnd:
+    """How each flight ended.
+
+    Attributes:
+        steps: (E,) control steps flown.
+        reason: (E,) "time", "collision" or "separation".
+        takeoff_s: (E,) take-off duration [s].
+        rejected: (E,) non-finite setpoints refused by the autopilot.
+    """
+
+    steps: np.ndarray
+    reason: np.ndarray
+    takeoff_s: np.ndarray
+    rejected: np.ndarray
+
+
+def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np.random.Generator, *,
+                history: int, max_duration_s: float, tail_s: float, stop_on_collision: bool = True,
+                stop_on_separation: bool = True, on_step: Callable[[StepRecord], None] | None = None,
+                on_progress: Callable[[int], None] | None = None) -> FlightEnd:
+    """Fly E worlds in lock-step until every flight has ended.
+
+    A flight ends at a collision or separation (if enabled), ``tail_s`` after its leader finished
+    the path, or at ``max_duration_s``. Ended worlds keep being simulated (cheaper than
+    compacting) but are marked not alive.
+
+    Args:
+        world: the world.
+        policy: the followers' policy.
+        start: (E, N, 3) spawn positions [m] (z replaced by take-off).
+        rng: generator for noise, wind and the random pilot.
+        history: reading-window length H.
+        max_duration_s: time limit after take-off [s].
+        tail_s: flight time after the leader's path ends [s].
+        stop_on_collision: a collision ends the flight.
+        stop_on_separation: a separation ends the flight.
+        on_step: sink called with each step's record.
+        on_progress: called with the step index after each step.
+    """
+    state, takeoff_s = take_off(world, start, rng)
+    e, n, _ = state.pos.shape
+    pilot = make_pilot(world.leader, state.pos[:, 0, :], rng)
+    buffer = ReadingBuffer(history)
+    dt = world.sim.control_dt
+    release_k = int(round(world.leader.head_start_s / dt))
+    max_k = int(round(max_duration_s / dt))
+    alive = np.ones(e, dtype=bool)
+    steps = np.zeros(e, dtype=np.int64)
+    reason = np.full(e, "time", dtype=object)
+    done_since = np.full(e, -1, dtype=np.int64)
+    tail_k = int(round(tail_s / dt))
+    for k in range(max_k):
+        window = buffer.push(world.sense(state.pos, rng))
+        pilot, lead_cmd = pilot_command(pilot, state.pos[:, 0, :])
+        cmd = np.zeros((e, n, 3))
+        cmd[:, 0] = lead_cmd
+        if k >= release_k:
+            fol, who = policy(TruthView(pos=state.pos, vel=state.vel), window, rng)
+            cmd[:, 1:] = fol
+        else:  # the leader's head start: followers hover and gather readings
+            who = np.full((e, n - 1), HOLD, dtype=np.int8)
+        m = step_metrics(state.pos, state.vel, world.sim.collision_distance_m, world.sim.separation_distance_m)
+        if on_step is not None:
+            on_step(StepRecord(k=k, t=k * dt, pos=state.pos, vel=state.vel, cmd=cmd,
+                               readings=window.readings[:, :, -1], executed_by=who, alive=alive.copy(), metrics=m))
+        steps += alive
+        done_since = np.where((done_since < 0) & pilot.done, k, done_since)
+        collided = (m["colliding_pairs"] > 0) & stop_on_collision
+        separated = (m["separated"] > 0) & stop_on_separation
+        reason = np.where(alive & collided, "collision", np.where(alive & separated, "separation", reason))
+        alive &= ~(collided | separated) & ~((done_since >= 0) & (k - done_since >= tail_k))
+        if on_progress is not None:
+            on_progress(k)
+        if not alive.any():
+            break
+        state = step(world.params, state, cmd, rng)
+    return FlightEnd(steps=steps, reason=reason.astype(str), takeoff_s=takeoff_s, rejected=state.rejected)

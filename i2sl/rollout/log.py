@@ -1,0 +1,53 @@
+"""What a batch of flights leaves behind: the arrays every output (parquet, rrd, plots) reads."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, slots=True)
+class FlightLog:
+    """T control steps of E parallel flights of N agents (agent 0 the leader).
+
+    Attributes:
+        t: (T,) time since the end of take-off [s].
+        pos: (T, E, N, 3) positions [m] at the start of each control step.
+        vel: (T, E, N, 3) velocities [m/s].
+        cmd: (T, E, N, 3) velocity setpoints computed from ``pos`` at that step [m/s]
+            (followers hold zero during the leader's head start).
+        readings: (T, E, F, N, 4) float32 each follower's readings (see i2sl.control.readings).
+        alive: (T, E) bool, the flight was still going at that step (steps after its end are padding).
+        metrics: per-step swarm metrics, each (T, E): see i2sl.sim.metrics.STEP_METRICS.
+        controller: name of the follower controller.
+        seeds: (E,) the seed of each flight.
+        takeoff_s: (E,) duration of the take-off phase before t = 0 [s].
+        end_reason: (E,) str, "time", "collision" or "separation".
+    """
+
+    t: np.ndarray
+    pos: np.ndarray
+    vel: np.ndarray
+    cmd: np.ndarray
+    readings: np.ndarray
+    alive: np.ndarray
+    metrics: dict[str, np.ndarray]
+    controller: str
+    seeds: np.ndarray
+    takeoff_s: np.ndarray
+    end_reason: np.ndarray
+
+    @property
+    def flights(self) -> int:
+        """E."""
+        return self.pos.shape[1]
+
+    @property
+    def agents(self) -> int:
+        """N."""
+        return self.pos.shape[2]
+
+    def steps_of(self, flight: int) -> int:
+        """Number of control steps flight ``flight`` actually flew."""
+        return int(self.alive[:, flight].sum())

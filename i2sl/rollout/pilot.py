@@ -1,0 +1,123 @@
+"""The leader's pilots: straight random direction, zigzag, square, or a waypoint file."""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from i2sl.errors import UserError
+from i2sl.rollout.config import LeaderConfig
+
+# Original legs (FACTS.md): unit directions flown one after the other, leg_m each.
+ZIGZAG_LEGS = ((-1, 0, 0), (-1, 0, 0), (0, -1, 0), (1, 0, 0), (1, 0, 0), (0, -1, 0))
+SQUARE_LEGS = ((-1, 0, 0), (-1, 0, 0), (0, -1, 0), (0, -1, 0), (1, 0, 0), (1, 0, 0), (0, 1, 0), (0, 1, 0))
+
+
+@dataclass(frozen=True, slots=True)
+class Pilot:
+    """A waypoint-following pilot for the leader of every world.
+
+    Attributes:
+        waypoints: (E, W, 3) absolute waypoints [m], flown in order in straight segments.
+        index: (E,) next waypoint of each world (W when the path is done).
+        speed: leader speed [m/s].
+        acceptance: a waypoint is reached within this distance [m].
+    """
+
+    waypoints: np.ndarray
+    index: np.ndarray
+    speed: float
+    acceptance: float
+
+    @property
+    def done(self) -> np.ndarray:
+        """(E,) bool, the leader finished its path."""
+        return self.index >= self.waypoints.shape[1]
+
+
+def read_waypoints(path: str | Path) -> np.ndarray:
+    """Read a CSV with header ``x,y,z`` (positions relative to the leader's start) as (W, 3) [m]."""
+    p = Path(path)
+    if not p.is_file():
+        raise UserError(f"leader.path={str(path)!r}: waypoint file not found")
+    try:
+        with p.open(newline="") as fh:
+            rows = list(csv.reader(fh))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"leader.path={str(path)!r}: cannot read waypoint file ({exc})") from None
+    rows = [r for r in rows if any(c.strip() for c in r)]
+    if not rows or [c.strip().lower() for c in rows[0]] != ["x", "y", "z"]:
+        raise UserError(f"leader.path={str(path)!r}: the first line must be the header x,y,z")
+    if len(rows) < 2:
+        raise UserError(f"leader.path={str(path)!r}: no waypoints after the header")
+    try:
+        pts = np.array([[float(c) for c in r] for r in rows[1:]], dtype=float)
+    except ValueError:
+        raise UserError(f"leader.path={str(path)!r}: every row must hold three numbers x,y,z") from None
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise UserError(f"leader.path={str(path)!r}: every row must hold three numbers x,y,z")
+    if not np.isfinite(pts).all():
+        raise UserError(f"leader.path={str(path)!r}: waypoints must be finite numbers (found NaN or inf)")
+    return pts
+
+
+def relative_path(cfg: LeaderConfig, rng: np.random.Generator, worlds: int) -> np.ndarray:
+    """Waypoints relative to the leader's start, (E, W, 3) [m]."""
+    if cfg.pilot == "random":
+        phi = rng.random(worlds) * 2 * np.pi  # one random horizontal direction per episode
+        dist = cfg.speed_ms * cfg.duration_s
+        wp = np.stack([np.cos(phi), np.sin(phi), np.zeros(worlds)], axis=-1) * dist
+        return wp[:, None, :]
+    if cfg.pilot == "waypoints":
+        pts = read_waypoints(cfg.path or "")
+        return np.broadcast_to(pts, (worlds, *pts.shape)).copy()
+    legs = ZIGZAG_LEGS if cfg.pilot == "zigzag" else SQUARE_LEGS
+    head = np.asarray(cfg.head_start_direction, dtype=float)
+    head = head / np.linalg.norm(head) * cfg.speed_ms * cfg.head_start_s
+    steps = [head] + [np.asarray(leg, dtype=float) * cfg.leg_m for leg in legs] * cfg.repeats
+    wp = np.cumsum(np.stack(steps), axis=0)
+    return np.broadcast_to(wp, (worlds, *wp.shape)).copy()
+
+
+def make_pilot(cfg: LeaderConfig, start: np.ndarray, rng: np.random.Generator) -> Pilot:
+    """A pilot for every world.
+
+    Args:
+        cfg: leader config.
+        start: (E, 3) leader positions at the start [m].
+        rng: generator (the random pilot draws its direction).
+    """
+    wp = relative_path(cfg, rng, start.shape[0]) + start[:, None, :]
+    return Pilot(waypoints=wp, index=np.zeros(start.shape[0], dtype=np.int64),
+                 speed=cfg.speed_ms, acceptance=cfg.acceptance_m)
+
+
+def pilot_command(pilot: Pilot, leader_pos: np.ndarray) -> tuple[Pilot, np.ndarray]:
+    """Advance waypoints and command the leader straight at the next one.
+
+    Args:
+        pilot: pilot state.
+        leader_pos: (E, 3) leader positions [m].
+
+    Returns:
+        the updated pilot and the leader velocity setpoints (E, 3) [m/s] (zero when done).
+    """
+    w = pilot.waypoints.shape[1]
+    idx = pilot.index.copy()
+    rows = np.arange(idx.shape[0])
+    for _ in range(w):  # skip every waypoint already within acceptance (bounded by W)
+        live = idx < w
+        target = pilot.waypoints[rows, np.minimum(idx, w - 1)]
+        reached = live & (np.linalg.norm(target - leader_pos, axis=-1) < pilot.acceptance)
+        if not reached.any():
+            break
+        idx = idx + reached
+    target = pilot.waypoints[rows, np.minimum(idx, w - 1)]
+    to = target - leader_pos
+    dist = np.linalg.norm(to, axis=-1, keepdims=True)
+    cmd = pilot.speed * to / np.maximum(dist, 1e-9)
+    cmd = np.where((idx < w)[:, None], cmd, 0.0)
+    return replace(pilot, index=idx), cmd

@@ -1,0 +1,133 @@
+"""The wireless sensor: RSS, azimuth and elevation of every other agent, per follower (batched).
+
+No communication between robots: each follower's readings depend only on the geometry and its
+own receiver noise, and a controller later sees only its own row.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from i2sl.control.readings import AZ, EL, RSS, VALID
+from i2sl.sensors.config import SensorConfig
+
+SPEED_OF_LIGHT = 299_792_458.0  # [m/s]
+
+
+@dataclass(frozen=True, slots=True)
+class RadioModel:
+    """Derived radio numbers.
+
+    Attributes:
+        p0_dbm: noise-free received power at ``floor_m`` and below, exponent aside:
+            P_tx + G_tx + G_rx + 20 log10(lambda) - 20 log10(4 pi) [dBm].
+        n_los, n_nlos: path-loss exponents.
+        floor_m: distance floor of the log term [m].
+        sensitivity_dbm: readings below are lost [dBm].
+        noise_mean_db: mean loss added by the noise (folded normal: sigma sqrt(2/pi)) [dB].
+    """
+
+    p0_dbm: float
+    n_los: float
+    n_nlos: float
+    floor_m: float
+    sensitivity_dbm: float
+    noise_mean_db: float
+
+
+def radio_model(cfg: SensorConfig) -> RadioModel:
+    """Derive the :class:`RadioModel` of a sensor config."""
+    lam = SPEED_OF_LIGHT / (cfg.frequency_mhz * 1e6)
+    p0 = cfg.tx_power_dbm + cfg.tx_gain_dbi + cfg.rx_gain_dbi + 20 * np.log10(lam) - 20 * np.log10(4 * np.pi)
+    mean = cfg.noise_sigma_db * np.sqrt(2 / np.pi) if cfg.noise_model == "folded" else 0.0
+    return RadioModel(p0_dbm=float(p0), n_los=cfg.path_loss_exp, n_nlos=cfg.nlos_path_loss_exp,
+                      floor_m=cfg.floor_m, sensitivity_dbm=cfg.sensitivity_dbm, noise_mean_db=float(mean))
+
+
+def mean_rss_dbm(radio: RadioModel, dist_m: np.ndarray, nlos: np.ndarray | None = None) -> np.ndarray:
+    """Noise-free RSS [dBm] at distance ``dist_m`` (Gazebo's formula without the noise term)."""
+    n = radio.n_los if nlos is None else np.where(nlos, radio.n_nlos, radio.n_los)
+    return radio.p0_dbm - 10.0 * n * np.log10(np.maximum(dist_m, radio.floor_m))
+
+
+def blocked_links(pos: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """Which straight links cross an obstacle box (slab test), receivers = followers.
+
+    Args:
+        pos: (E, N, 3) positions [m].
+        boxes: (B, 6) axis-aligned boxes [xmin, ymin, zmin, xmax, ymax, zmax] [m].
+
+    Returns:
+        (E, N-1, N) bool, True where the segment follower i -> agent j meets a box.
+    """
+    p = pos[:, 1:, None, :]  # (E, F, 1, 3) receivers
+    d = pos[:, None, :, :] - p  # (E, F, N, 3) segment direction, t in [0, 1]
+    out = np.zeros(d.shape[:3], dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d
+        for box in boxes:  # few boxes: loop over boxes, never over agents
+            t1 = (box[:3] - p) * inv
+            t2 = (box[3:] - p) * inv
+            lo = np.nanmax(np.minimum(t1, t2), axis=-1)
+            hi = np.nanmin(np.maximum(t1, t2), axis=-1)
+            out |= (hi >= np.maximum(lo, 0.0)) & (lo <= 1.0)
+    return out
+
+
+def sense(cfg: SensorConfig, radio: RadioModel, pos: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Every follower's reading of every agent.
+
+    Args:
+        cfg: sensor config (noise, angles, obstacles).
+        radio: derived radio model of ``cfg``.
+        pos: (E, N, 3) positions [m], agent 0 the leader.
+        rng: generator for the shadowing and angle noise.
+
+    Returns:
+        (E, F, N, 4) float32 readings [rss_dbm, azimuth, elevation, valid]; entry [e, i, j] is
+        follower i (agent i + 1) receiving agent j; the follower's own entry is invalid.
+    """
+    e, n, _ = pos.shape
+    f = n - 1
+    rel = pos[:, None, :, :] - pos[:, 1:, None, :]  # (E, F, N, 3) r_ij = p_j - p_i
+    dist = np.linalg.norm(rel, axis=-1)  # (E, F, N)
+    nlos = blocked_links(pos, np.asarray(cfg.obstacles, dtype=float)) if cfg.obstacles else None
+    rss = mean_rss_dbm(radio, dist, nlos)
+    if cfg.noise_model == "folded" and cfg.noise_sigma_db > 0:
+        rss = rss - np.abs(rng.standard_normal(dist.shape)) * cfg.noise_sigma_db
+    elif cfg.noise_model == "gaussian" and cfg.noise_sigma_db > 0:
+        rss = rss + rng.standard_normal(dist.shape) * cfg.noise_sigma_db
+    az = np.arctan2(rel[..., 1], rel[..., 0])
+    el = np.arcsin(np.clip(rel[..., 2] / np.maximum(dist, 1e-9), -1.0, 1.0))
+    if cfg.aoa_sigma_deg > 0:
+        s = np.radians(cfg.aoa_sigma_deg)
+        az = az + rng.standard_normal(dist.shape) * s
+        el = el + rng.standard_normal(dist.shape) * s
+    if cfg.aoa_outlier_rate > 0:
+        hit = rng.random(dist.shape) < cfg.aoa_outlier_rate
+        mag = np.radians(rng.uniform(cfg.aoa_outlier_min_deg, cfg.aoa_outlier_max_deg, dist.shape))
+        sign = np.where(rng.random(dist.shape) < 0.5, -1.0, 1.0)
+        az = np.where(hit, az + sign * mag, az)
+    el = np.clip(el, -np.pi / 2, np.pi / 2)
+    valid = rss >= cfg.sensitivity_dbm
+    self_link = np.zeros((f, n), dtype=bool)
+    self_link[np.arange(f), np.arange(1, n)] = True
+    valid &= ~self_link[None]
+    out = np.empty((e, f, n, 4), dtype=np.float32)
+    out[..., RSS] = np.where(valid, rss, cfg.sensitivity_dbm)
+    out[..., AZ] = np.where(valid, np.mod(az, 2 * np.pi), 0.0)
+    out[..., EL] = np.where(valid, el, 0.0)
+    out[..., VALID] = valid
+    return out
+
+
+def invert_range_m(radio: RadioModel, rss_dbm: np.ndarray) -> np.ndarray:
+    """Distance [m] a receiver infers from an RSS reading by inverting the LOS radio model.
+
+    The mean noise loss is added back first (folded noise always lowers the RSS). Distances
+    below the model's floor cannot be told apart and come out as the floor.
+    """
+    d = 10.0 ** ((radio.p0_dbm - (rss_dbm + radio.noise_mean_db)) / (10.0 * radio.n_los))
+    return np.maximum(d, radio.floor_m)

@@ -1,0 +1,120 @@
+"""Structured configs of the swarm world (vehicle, wind, simulator, swarm). Stdlib only."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from i2sl.errors import check
+
+VEHICLE_MODELS = ("px4", "first_order")
+SPAWNS = ("line", "random", "mixed")
+TAKEOFF_MODES = ("fly", "instant")
+
+
+@dataclass(kw_only=True)
+class VehicleConfig:
+    """A reduced PX4-like multicopter (IRIS-like defaults, FACTS.md)."""
+
+    model: str = "px4"  # "px4" (velocity loop, tilt/thrust lags) or "first_order" (velocity lag)
+    mass_kg: float = 1.5  # IRIS take-off mass [kg]
+    width_m: float = 0.47  # IRIS width [m] (informative; collision uses sim.collision_distance_m)
+    drag_n_per_ms: float = 0.35  # linear drag coefficient [N/(m/s)]
+    vel_p_xy: float = 1.8  # horizontal velocity-loop gain [1/s] (PX4 MPC_XY_VEL_P_ACC)
+    vel_p_z: float = 4.0  # vertical velocity-loop gain [1/s] (PX4 MPC_Z_VEL_P_ACC)
+    tau_attitude_s: float = 0.10  # first-order lag of the tilt (horizontal acceleration) [s]
+    tau_thrust_s: float = 0.05  # first-order lag of the collective thrust [s]
+    tilt_max_deg: float = 35.0  # tilt limit [deg] (PX4 MPC_TILTMAX_AIR)
+    acc_max_xy: float = 3.0  # horizontal acceleration limit [m/s^2] (PX4 MPC_ACC_HOR)
+    acc_max_up: float = 4.0  # upward acceleration limit [m/s^2] (PX4 MPC_ACC_UP_MAX)
+    acc_max_down: float = 3.0  # downward acceleration limit [m/s^2] (PX4 MPC_ACC_DOWN_MAX)
+    tau_first_order_s: float = 0.3  # velocity time constant of the first-order model [s]
+
+    def __post_init__(self) -> None:
+        check(self.model in VEHICLE_MODELS, "sim.vehicle.model", self.model, f"must be one of {VEHICLE_MODELS}")
+        for name in ("mass_kg", "width_m", "vel_p_xy", "vel_p_z", "tau_attitude_s", "tau_thrust_s",
+                     "acc_max_xy", "acc_max_up", "acc_max_down", "tau_first_order_s"):
+            check(getattr(self, name) > 0, f"sim.vehicle.{name}", getattr(self, name), "must be > 0")
+        check(self.drag_n_per_ms >= 0, "sim.vehicle.drag_n_per_ms", self.drag_n_per_ms, "must be >= 0")
+        check(0 < self.tilt_max_deg < 90, "sim.vehicle.tilt_max_deg", self.tilt_max_deg, "must be in (0, 90)")
+
+
+@dataclass(kw_only=True)
+class WindConfig:
+    """Ornstein–Uhlenbeck wind gusts, one wind vector per world."""
+
+    enabled: bool = False  # switch the wind on
+    mean_ms: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # mean wind [m/s], world frame
+    sigma_ms: float = 0.5  # stationary standard deviation of each gust component [m/s]
+    tau_s: float = 3.0  # gust correlation time [s]
+
+    def __post_init__(self) -> None:
+        check(len(self.mean_ms) == 3, "sim.wind.mean_ms", self.mean_ms, "must have 3 components")
+        check(self.sigma_ms >= 0, "sim.wind.sigma_ms", self.sigma_ms, "must be >= 0")
+        check(self.tau_s > 0, "sim.wind.tau_s", self.tau_s, "must be > 0")
+
+
+@dataclass(kw_only=True)
+class SimConfig:
+    """Rates, take-off and the collision/separation rules of the world."""
+
+    physics_hz: int = 200  # physics integration rate [Hz]; a multiple of control_hz
+    control_hz: int = 10  # control (and sensing) rate [Hz]
+    takeoff_altitude_m: float = 45.0  # take-off altitude [m] (FACTS.md)
+    takeoff: str = "fly"  # "fly" (climb from the ground under a position loop) or "instant" (start hovering)
+    takeoff_speed_ms: float = 2.0  # climb speed during take-off [m/s]
+    takeoff_timeout_s: float = 60.0  # give up the climb after this long [s]
+    collision_distance_m: float = 0.5  # two centres closer than this collide [m] (about one IRIS width)
+    separation_distance_m: float = 30.0  # a follower pair farther than this is separated [m] (paper §2.1)
+    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
+    wind: WindConfig = field(default_factory=WindConfig)
+
+    def __post_init__(self) -> None:
+        check(self.control_hz > 0, "sim.control_hz", self.control_hz, "must be > 0")
+        check(self.physics_hz > 0, "sim.physics_hz", self.physics_hz, "must be > 0")
+        check(self.physics_hz % self.control_hz == 0, "sim.physics_hz", self.physics_hz,
+              f"must be a whole multiple of sim.control_hz={self.control_hz}")
+        check(self.takeoff in TAKEOFF_MODES, "sim.takeoff", self.takeoff, f"must be one of {TAKEOFF_MODES}")
+        check(self.takeoff_altitude_m > 0, "sim.takeoff_altitude_m", self.takeoff_altitude_m, "must be > 0")
+        check(self.takeoff_speed_ms > 0, "sim.takeoff_speed_ms", self.takeoff_speed_ms, "must be > 0")
+        check(self.takeoff_timeout_s > 0, "sim.takeoff_timeout_s", self.takeoff_timeout_s, "must be > 0")
+        check(self.collision_distance_m > 0, "sim.collision_distance_m", self.collision_distance_m, "must be > 0")
+        check(self.separation_distance_m > self.collision_distance_m, "sim.separation_distance_m",
+              self.separation_distance_m, "must be > sim.collision_distance_m")
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control step."""
+        return self.physics_hz // self.control_hz
+
+    @property
+    def control_dt(self) -> float:
+        """Control period [s]."""
+        return 1.0 / self.control_hz
+
+
+@dataclass(kw_only=True)
+class SwarmConfig:
+    """How many followers, their speed limit and where they spawn."""
+
+    followers: int = 6  # follower count (paper: 6 followers + 1 leader)
+    follower_max_speed_ms: float = 1.0  # follower speed limit [m/s] (paper §4.3)
+    spawn: str = "line"  # "line" (x=0, y=0,1,..; leader at y=0), "random", or "mixed"
+    line_spacing_m: float = 1.0  # spacing of the line spawn [m] (original code: 1 m)
+    random_radius_m: float = 8.0  # random spawn: followers uniform in a disc of this radius around the leader [m]
+    random_min_gap_m: float = 1.0  # random spawn: minimum distance between any two agents [m]
+    line_share: float = 0.0  # spawn="mixed": share of worlds that start from the line spawn
+
+    def __post_init__(self) -> None:
+        check(self.followers >= 2, "swarm.followers", self.followers, "must be >= 2")
+        check(self.follower_max_speed_ms > 0, "swarm.follower_max_speed_ms", self.follower_max_speed_ms, "must be > 0")
+        check(self.spawn in SPAWNS, "swarm.spawn", self.spawn, f"must be one of {SPAWNS}")
+        check(self.line_spacing_m > 0, "swarm.line_spacing_m", self.line_spacing_m, "must be > 0")
+        check(self.random_min_gap_m > 0, "swarm.random_min_gap_m", self.random_min_gap_m, "must be > 0")
+        check(self.random_radius_m > self.random_min_gap_m, "swarm.random_radius_m", self.random_radius_m,
+              "must be > swarm.random_min_gap_m")
+        check(0.0 <= self.line_share <= 1.0, "swarm.line_share", self.line_share, "must be in [0, 1]")
+
+    @property
+    def agents(self) -> int:
+        """Leader plus followers."""
+        return self.followers + 1

@@ -1,0 +1,70 @@
+"""Initial positions of the swarm (batched, explicit RNG)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from i2sl.sim.config import SwarmConfig
+
+
+def line_spawn(worlds: int, swarm: SwarmConfig, z_m: float) -> np.ndarray:
+    """The original code's line: x = 0, y = 0, s, 2s, ...; the leader at y = 0.
+
+    Returns:
+        (E, N, 3) positions [m].
+    """
+    n = swarm.agents
+    pos = np.zeros((worlds, n, 3))
+    pos[:, :, 1] = np.arange(n) * swarm.line_spacing_m
+    pos[:, :, 2] = z_m
+    return pos
+
+
+def random_spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Generator,
+                 max_tries: int = 200) -> np.ndarray:
+    """Leader at the origin, followers uniform in a disc around it, no two closer than the gap.
+
+    Rejection sampling per world, vectorised over worlds (resamples only the worlds that fail).
+
+    Returns:
+        (E, N, 3) positions [m].
+    """
+    n = swarm.agents
+    pos = np.zeros((worlds, n, 3))
+    todo = np.ones(worlds, dtype=bool)
+    for _ in range(max_tries):
+        k = int(todo.sum())
+        if k == 0:
+            break
+        r = swarm.random_radius_m * np.sqrt(rng.random((k, n - 1)))
+        phi = rng.random((k, n - 1)) * 2 * np.pi
+        cand = np.zeros((k, n, 3))
+        cand[:, 1:, 0] = r * np.cos(phi)
+        cand[:, 1:, 1] = r * np.sin(phi)
+        d = np.linalg.norm(cand[:, :, None, :2] - cand[:, None, :, :2], axis=-1)
+        d[:, np.arange(n), np.arange(n)] = np.inf
+        ok = d.min(axis=(1, 2)) >= swarm.random_min_gap_m
+        idx = np.flatnonzero(todo)
+        pos[idx[ok]] = cand[ok]
+        todo[idx[ok]] = False
+    if todo.any():
+        raise RuntimeError("random spawn: could not place the swarm; enlarge swarm.random_radius_m")
+    pos[:, :, 2] = z_m
+    return pos
+
+
+def spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Spawn positions by ``swarm.spawn`` ("line", "random" or "mixed" with ``line_share``).
+
+    Returns:
+        positions (E, N, 3) [m] and a bool (E,) marking the worlds that start from the line.
+    """
+    if swarm.spawn == "line":
+        line = np.ones(worlds, dtype=bool)
+    elif swarm.spawn == "random":
+        line = np.zeros(worlds, dtype=bool)
+    else:
+        line = rng.random(worlds) < swarm.line_share
+    pos = random_spawn(worlds, swarm, z_m, rng)
+    pos[line] = line_spawn(int(line.sum()), swarm, z_m)
+    return pos, line

@@ -1,0 +1,1 @@
+"""Library functions behind the CLI commands (one per command); no typer here."""

@@ -1,0 +1,124 @@
+"""The .rrd writer: the file is valid, complete, and holds what the layout promises."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rerun.chunk import RrdReader
+
+from i2sl.record import write_flight_rrd
+from i2sl.sim.metrics import STEP_METRICS
+
+RERUN_CLI = Path(sys.executable).parent / "rerun"
+
+
+def _verify(path: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([str(RERUN_CLI), "rrd", "verify", str(path)],
+                          capture_output=True, text=True, timeout=120)
+
+
+def _temporal_chunks(path: Path) -> dict[str, list]:
+    """Entity path -> its non-static chunks of the recording store."""
+    out: dict[str, list] = {}
+    for chunk in RrdReader(path).stream():
+        if not chunk.is_static:
+            out.setdefault(chunk.entity_path, []).append(chunk)
+    return out
+
+
+def _steps(chunks: list) -> np.ndarray:
+    return np.sort(np.concatenate([c.to_record_batch().column("step").to_numpy() for c in chunks]))
+
+
+@pytest.fixture(scope="module")
+def rrd_flight1(tmp_path_factory: pytest.TempPathFactory, flight_log) -> Path:
+    return write_flight_rrd(tmp_path_factory.mktemp("rrd") / "f1.rrd", flight_log, 1)
+
+
+def test_rrd_passes_rerun_verify(rrd_flight1: Path) -> None:
+    assert RERUN_CLI.exists(), f"rerun CLI not next to {sys.executable}"
+    res = _verify(rrd_flight1)
+    assert res.returncode == 0, res.stdout + res.stderr
+
+
+def test_verify_rejects_a_truncated_file(rrd_flight1: Path, tmp_path: Path) -> None:
+    # guards the test above: the CLI check does catch an incomplete file
+    cut = tmp_path / "cut.rrd"
+    data = rrd_flight1.read_bytes()
+    cut.write_bytes(data[: len(data) // 2])
+    assert _verify(cut).returncode != 0
+
+
+def test_entity_paths_present(rrd_flight1: Path, flight_log) -> None:
+    chunks = _temporal_chunks(rrd_flight1)
+    expected = {"/world/agents", "/world/commands"}
+    expected |= {f"/metrics/{m}" for m in STEP_METRICS}
+    for k in range(1, flight_log.agents):
+        expected |= {f"/readings/f{k}/{c}" for c in ("rss_dbm", "azimuth_rad", "elevation_rad")}
+    missing = expected - set(chunks)
+    assert not missing, f"missing entities {sorted(missing)}; have {sorted(chunks)}"
+    static = {c.entity_path for c in RrdReader(rrd_flight1).stream() if c.is_static}
+    assert {"/world/trails/leader", "/world/trails/f1"} <= static
+
+
+@pytest.mark.parametrize("flight", [0, 1])
+def test_only_alive_steps_are_written(tmp_path: Path, flight_log, flight: int) -> None:
+    path = write_flight_rrd(tmp_path / f"f{flight}.rrd", flight_log, flight)
+    chunks = _temporal_chunks(path)
+    alive_steps = np.flatnonzero(flight_log.alive[:, flight])
+    assert sum(c.num_rows for c in chunks["/world/agents"]) == len(alive_steps)
+    np.testing.assert_array_equal(_steps(chunks["/world/agents"]), alive_steps)
+    np.testing.assert_array_equal(_steps(chunks["/metrics/d_min"]), alive_steps)
+    for c in chunks["/world/agents"]:
+        assert set(c.timeline_names) == {"step", "t"}
+
+
+def test_positions_and_values_round_trip(rrd_flight1: Path, flight_log) -> None:
+    chunks = _temporal_chunks(rrd_flight1)
+    alive = flight_log.alive[:, 1]
+    (agents,) = chunks["/world/agents"]
+    batch = agents.to_record_batch()
+    rows = batch.column("Points3D:positions").to_pylist()
+    assert all(len(r) == flight_log.agents for r in rows)
+    np.testing.assert_allclose(np.array(rows), flight_log.pos[alive, 1], atol=1e-5)
+    t = batch.column("t").cast("int64").to_numpy() / 1e9  # duration [ns] -> [s]
+    np.testing.assert_allclose(t, flight_log.t[alive], atol=1e-6)
+    (d_min,) = chunks["/metrics/d_min"]
+    got = np.array(d_min.to_record_batch().column("Scalars:scalars").to_pylist())[:, 0]
+    np.testing.assert_allclose(got, flight_log.metrics["d_min"][alive, 1])
+    (rss,) = chunks["/readings/f2/rss_dbm"]
+    got = np.array(rss.to_record_batch().column("Scalars:scalars").to_pylist())
+    # follower f2 is agent 2: its readings of agents 0, 1, 3 (not of itself)
+    want = flight_log.readings[alive, 1, 1][:, [0, 1, 3], 0]
+    np.testing.assert_allclose(got, want, rtol=1e-6)
+
+
+def test_blueprint_and_distinct_recordings(tmp_path: Path, flight_log) -> None:
+    a = write_flight_rrd(tmp_path / "a.rrd", flight_log, 0)
+    b = write_flight_rrd(tmp_path / "b.rrd", flight_log, 1)
+    ra, rb = RrdReader(a), RrdReader(b)
+    assert len(ra.blueprints()) == 1
+    (rec_a,), (rec_b,) = ra.recordings(), rb.recordings()
+    assert rec_a.application_id == "i2sl"
+    assert rec_a.recording_id != rec_b.recording_id
+
+
+def test_flight_out_of_range(tmp_path: Path, flight_log) -> None:
+    with pytest.raises(IndexError):
+        write_flight_rrd(tmp_path / "x.rrd", flight_log, flight_log.flights)
+
+
+def test_seven_agents_two_thousand_steps_is_fast(tmp_path: Path, make_flight_log) -> None:
+    log = make_flight_log(t_steps=2000, flights=1, agents=7, dead_tail=0)
+    write_flight_rrd(tmp_path / "warm.rrd", log, 0)  # first call pays one-off lazy imports
+    start = time.perf_counter()
+    path = write_flight_rrd(tmp_path / "big.rrd", log, 0)
+    elapsed = time.perf_counter() - start
+    # a per-step rr.log loop takes several seconds here; columnar writing ~0.05 s
+    assert elapsed < 1.0, f"writing took {elapsed:.2f} s"
+    assert sum(c.num_rows for c in _temporal_chunks(path)["/world/agents"]) == 2000
