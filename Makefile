@@ -4,11 +4,15 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 I2SL   := $(BIN)/i2sl
 STAMP  := $(VENV)/.installed
+ITERATIONS ?= 3
+OVR ?=
+SCALE ?= small
+N ?=
 
-.PHONY: all test lint bench venv clean zigzag
+.PHONY: all test lint bench venv clean zigzag iteration report
 
 all: $(STAMP)
-	$(MAKE) --no-print-directory -f workflows/iterations.mk all I2SL=$(I2SL)
+	$(MAKE) --no-print-directory -f workflows/iterations.mk all I2SL=$(I2SL) ITERATIONS=$(ITERATIONS) OVR='$(OVR)' SCALE=$(SCALE)
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -32,3 +36,9 @@ zigzag: $(STAMP)
 
 clean:
 	rm -rf runs datasets models reports
+
+iteration: $(STAMP)
+	$(MAKE) --no-print-directory -f workflows/iterations.mk iteration N=$(N) I2SL=$(I2SL) OVR='$(OVR)' SCALE=$(SCALE)
+
+report: $(STAMP)
+	$(MAKE) --no-print-directory -f workflows/iterations.mk report I2SL=$(I2SL) ITERATIONS=$(ITERATIONS) OVR='$(OVR)'

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-import time
 import traceback
 from collections.abc import Callable
 from pathlib import Path
@@ -17,8 +16,8 @@ from i2sl.config.compose import load_config, to_yaml
 from i2sl.config.schema import I2SLConfig
 from i2sl.errors import UserError
 
-err_console = Console(stderr=True)
-console = Console()
+err_console = Console(stderr=True, soft_wrap=True)
+console = Console(soft_wrap=True)
 STATE: dict[str, bool] = {"debug": False}
 
 EXIT_USER = 2
@@ -70,12 +69,9 @@ def run_command(command: str, overrides: list[str] | None, body: Callable[[I2SLC
     def go() -> dict | None:
         cfg, raw = load_config(overrides, defaults)
         config_yaml = to_yaml(raw)
-        t0 = time.perf_counter()
         with start_run(Path(cfg.paths.runs), command, config=_plain(raw), overrides=overrides,
                        seed=cfg.seed, argv=sys.argv) as run:
-            result = body(cfg, config_yaml, run)
-        err_console.print(f"[dim]{command} took {time.perf_counter() - t0:.1f} s; run {run.run_id}[/]")
-        return result
+            return body(cfg, config_yaml, run)
 
     return guarded(go)
 
@@ -84,6 +80,26 @@ def _plain(raw: Any) -> dict:
     from omegaconf import OmegaConf
 
     return OmegaConf.to_container(raw, resolve=True)  # type: ignore[return-value]
+
+
+def revision() -> str:
+    """Code revision string for manifests (``<sha>`` or ``<sha>-dirty``)."""
+    from i2sl.ledger.runs import code_revision
+
+    rev = code_revision()
+    return f"{rev.get('revision', 'unknown')}{'-dirty' if rev.get('dirty') else ''}"
+
+
+def show_table(df: Any, title: str = "") -> None:
+    """Print a DataFrame as a rich table."""
+    from rich.table import Table
+
+    table = Table(title=title)
+    for col in df.columns:
+        table.add_column(str(col))
+    for row in df.itertuples(index=False):
+        table.add_row(*[f"{v:.4g}" if isinstance(v, float) else str(v) for v in row])
+    console.print(table)
 
 
 def out_dir(cfg: I2SLConfig, run: Any) -> Path:

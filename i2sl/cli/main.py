@@ -2,14 +2,26 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from i2sl.cli.common import STATE, console, out_dir, progress_bar, run_command
+from i2sl.cli.common import (
+    STATE,
+    console,
+    guarded,
+    out_dir,
+    progress_bar,
+    revision,
+    run_command,
+    show_table,
+)
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="I2SL: learn a wireless-sensor-only swarm follower controller by iterative imitation.")
+runs_app = typer.Typer(help="The run ledger: list, show and compare recorded runs.", invoke_without_command=True)
+app.add_typer(runs_app, name="runs")
 
 Overrides = Annotated[list[str] | None, typer.Argument(help="Hydra overrides key=value, e.g. seed=3 sensor=realistic")]
 
@@ -29,17 +41,192 @@ def zigzag(overrides: Overrides = None) -> None:
         final = out_dir(cfg, run)
         with atomic_dir(final) as tmp, progress_bar(f"{cfg.experiment.name} x{cfg.experiment.flights}", None) as bar:
             task = bar.add_task("fly", total=None)
-            metrics = run_flights_command(cfg, config_yaml, tmp, on_progress=lambda k: bar.update(task, completed=k + 1))
-        run.add_output("flights", str(final))
-        run.log_metrics({k: v for k, v in metrics.items() if k != "per_flight"})
-        console.print(f"{cfg.experiment.name}: {metrics['flights']} flight(s), controller {metrics['controller']}: "
-                      f"collisions {metrics['collisions']}, separations {metrics['separations']}, "
-                      f"d_min {metrics['d_min']:.2f} m, d_max {metrics['d_max']:.2f} m, "
-                      f"mean leader distance {metrics['mean_leader_distance_m']:.2f} m")
+            m = run_flights_command(cfg, config_yaml, tmp, on_progress=lambda k: bar.update(task, completed=k + 1))
+        run.add_output("flights", final)
+        run.log_metrics({k: v for k, v in m.items() if k != "per_flight"})
+        console.print(f"{cfg.experiment.name}: {m['flights']} flight(s), controller {m['controller']}: collisions "
+                      f"{m['collisions']}, separations {m['separations']}, d_min {m['d_min']:.2f} m, d_max "
+                      f"{m['d_max']:.2f} m, mean leader distance {m['mean_leader_distance_m']:.2f} m")
         console.print(f"output: {final}")
-        return metrics
 
     run_command("zigzag", overrides, body)
+
+
+@app.command()
+def collect(overrides: Overrides = None) -> None:
+    """Collect iteration i's episodes under pi_i (DAgger) into a new dataset version."""
+    from i2sl.workflow.collect import check_collect_inputs, run_collect
+
+    def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
+        check_collect_inputs(cfg)
+        final = out_dir(cfg, run)
+        with progress_bar(f"collect iteration {cfg.iteration.index}", cfg.iteration.episodes) as bar:
+            task = bar.add_task("episodes", total=cfg.iteration.episodes)
+            r = run_collect(cfg, run.record["config"], final, revision(),
+                            on_progress=lambda n: bar.update(task, completed=n))
+        run.add_output("dataset", r["path"])
+        run.log_metrics(r)
+        console.print(f"collected {r['episodes']} episodes ({r['flight_hours']:.2f} h of flight), {r['samples']} samples, "
+                      f"beta {r['beta']:.3f}, learner executed {r['executed_share']['learner']:.1%}")
+        console.print(f"output: {r['path']}")
+
+    run_command("collect", overrides, body, defaults=["experiment=collect"])
+
+
+@app.command()
+def aggregate(overrides: Overrides = None) -> None:
+    """E <- E_i + E_{i-1} (eq. 8): a new version referencing both parents' files."""
+    from i2sl.workflow.aggregate import run_aggregate
+
+    def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
+        r = run_aggregate(cfg, run.record["config"], revision())
+        for p in r["parents"]:
+            run.add_input("dataset", Path(cfg.paths.datasets) / cfg.collect.dataset / p, version=p)
+        run.add_output("dataset", r["path"])
+        run.log_metrics(r)
+        console.print(f"aggregated {', '.join(r['parents'])} -> {r['version']} ({r['rows'].get('samples', 0)} samples)")
+        console.print(f"output: {r['path']}")
+
+    run_command("aggregate", overrides, body)
+
+
+@app.command()
+def train(overrides: Overrides = None,
+          multirun: Annotated[bool, typer.Option("-m", "--multirun", help="sweep a=1,2 b=x,y (cartesian product)")] = False) -> None:
+    """Train F1 and F2 of iteration i on the aggregated dataset (sweeps with -m)."""
+    from i2sl.workflow.train import run_train
+
+    def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
+        with progress_bar(f"train iteration {cfg.iteration.index} ({cfg.model.name})", None) as bar:
+            task = bar.add_task("epochs", total=cfg.trainer.max_epochs)
+            r = run_train(cfg, run.record["config"], on_batch=lambda e, b, n: bar.update(task, completed=e + b / n))
+        run.add_input("dataset", r["dataset"], version=r["dataset_version"])
+        run.add_output("model", r["checkpoint"])
+        run.log_metrics(r)
+        console.print(f"trained {r['model']} on {r['samples']} samples: val loss {r['val_loss']:.5f} "
+                      f"(F1 {r['val_mse_migration']:.5f}, F2 {r['val_mse_reynolds']:.5f}, F2 nMSE "
+                      f"{r['val_nmse_reynolds']:.4f}) at epoch {r['best_epoch']}")
+        console.print(f"output: {r['checkpoint']}")
+        return r
+
+    if not multirun:
+        run_command("train", overrides, body)
+        return
+    from i2sl.workflow.sweep import run_sweep
+
+    guarded(lambda: run_sweep(list(overrides or []), lambda ov: run_command("train", ov, body)))
+
+
+@app.command()
+def evaluate(overrides: Overrides = None) -> None:
+    """Fly K seeded zigzag/square flights from both spawns: learned vs oracle vs sensor baseline."""
+    from i2sl.workflow.artifacts import atomic_dir
+    from i2sl.workflow.evaluate import markdown_table, run_evaluate, summarize  # noqa: F401
+
+    def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
+        final = out_dir(cfg, run)
+        ev = cfg.evaluate
+        cells = len(ev.experiments) * len(ev.spawns) * len(ev.controllers)
+        with atomic_dir(final) as tmp, progress_bar(f"evaluate iteration {cfg.iteration.index}", cells) as bar:
+            task = bar.add_task("cells", total=cells)
+            r = run_evaluate(cfg, config_yaml, tmp, on_progress=lambda _: bar.advance(task))
+        run.add_output("evaluation", final)
+        run.log_metrics({"learned_meets_bar_all_cells": r["learned_meets_bar_all_cells"], "flights": r["flights"]})
+        run.set("cells", r["cells"])
+        console.print((final / "summary.md").read_text(), markup=False, highlight=False)
+        console.print(f"output: {final}")
+        return r
+
+    run_command("evaluate", overrides, body)
+
+
+@app.command()
+def report(overrides: Overrides = None) -> None:
+    """Compare iterations 1..n with the oracle and the baseline: report.md + figures."""
+    from i2sl.workflow.artifacts import atomic_dir
+    from i2sl.workflow.report import run_report
+
+    def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
+        final = out_dir(cfg, run)
+        with atomic_dir(final, overwrite=True) as tmp:
+            r = run_report(cfg, tmp)
+        run.add_output("report", final)
+        run.log_metrics({"final_meets_bar": r["final_meets_bar"]})
+        console.print((final / "report.md").read_text(), markup=False, highlight=False)
+        console.print(f"output: {final / 'report.md'}")
+        return r
+
+    run_command("report", overrides, body)
+
+
+@app.command()
+def datasets(root: Annotated[Path, typer.Option(help="datasets root")] = Path("datasets"),
+             name: Annotated[str | None, typer.Option(help="only this dataset")] = None) -> None:
+    """List dataset versions with sizes, row counts and lineage."""
+    from i2sl.data.reading import list_versions
+
+    def go() -> None:
+        df = list_versions(root, name)
+        cols = [c for c in ("name", "version", "created_at", "rows_samples", "rows_flight", "bytes_own",
+                            "bytes_referenced", "parents") if c in df.columns]
+        show_table(df[cols], title=f"datasets under {root}")
+
+    guarded(go)
+
+
+@app.command()
+def verify(path: Annotated[Path, typer.Argument(help="a dataset version directory or a model checkpoint")]) -> None:
+    """Check a dataset version or model file against its recorded hashes."""
+    from i2sl.workflow.verify import verify_path
+
+    def go() -> None:
+        problems = verify_path(path)
+        if problems:
+            for p in problems:
+                console.print(f"[red]problem:[/] {p}")
+            raise typer.Exit(1)
+        console.print(f"ok: {path}")
+
+    guarded(go)
+
+
+@runs_app.callback()
+def runs_list(ctx: typer.Context, runs_dir: Annotated[Path, typer.Option(help="ledger directory")] = Path("runs")) -> None:
+    """List recorded runs (newest last)."""
+    if ctx.invoked_subcommand is not None:
+        ctx.obj = runs_dir
+        return
+    from i2sl.ledger.runs import list_runs
+
+    def go() -> None:
+        df = list_runs(runs_dir)
+        cols = [c for c in ("id", "command", "status", "seed", "wall_s") if c in df.columns]
+        show_table(df[cols], title=f"runs in {runs_dir}")
+
+    guarded(go)
+
+
+@runs_app.command("show")
+def runs_show(ctx: typer.Context, run_id: str) -> None:
+    """Show one run record (id or unique prefix)."""
+    import json
+
+    from i2sl.ledger.runs import load_run
+
+    guarded(lambda: console.print_json(json.dumps(load_run(ctx.obj or Path("runs"), run_id), default=str)))
+
+
+@runs_app.command("compare")
+def runs_compare(ctx: typer.Context, a: str, b: str) -> None:
+    """Config and metric differences of two runs, side by side."""
+    from i2sl.ledger.runs import compare_runs, load_run
+
+    def go() -> None:
+        d = Path(ctx.obj or "runs")
+        ra, rb = load_run(d, a), load_run(d, b)
+        show_table(compare_runs(ra, rb), title=f"{ra['id']} vs {rb['id']}")
+
+    guarded(go)
 
 
 def main() -> None:

@@ -57,6 +57,17 @@ class EvaluateConfig:
 
 
 @dataclass(kw_only=True)
+class ReportConfig:
+    """The iteration report (i2sl report)."""
+
+    iterations: int = 3  # iterations 1..n are compared
+    evals: str = "runs/chain/eval-iter"  # evaluation directories are <evals><i>
+
+    def __post_init__(self) -> None:
+        check(self.iterations >= 1, "report.iterations", self.iterations, "must be >= 1")
+
+
+@dataclass(kw_only=True)
 class I2SLConfig:
     """Everything one i2sl command needs."""
 
@@ -76,6 +87,7 @@ class I2SLConfig:
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
+    report: ReportConfig = field(default_factory=ReportConfig)
 
     def __post_init__(self) -> None:
         check(self.controller in CONTROLLERS, "controller", self.controller, f"must be one of {CONTROLLERS}")

@@ -46,7 +46,9 @@ class TrainerConfig:
     max_epochs: int = 30  # epoch cap
     patience: int = 4  # early stopping: epochs without validation improvement
     val_fraction: float = 0.2  # share of episodes held out for validation (paper: 20 %)
-    max_samples: int = 0  # cap on training windows per epoch (0 = all)
+    max_samples: int = 0  # cap on training windows per epoch, drawn afresh each epoch (0 = all)
+    label_clip_ms: float = 0.0  # clip the norm of the Reynolds label to this [m/s] (0 = off, the paper)
+    threads: int = 0  # torch intra-op threads (0 = leave torch's default)
 
     def __post_init__(self) -> None:
         check(self.lr > 0, "trainer.lr", self.lr, "must be > 0")
@@ -58,3 +60,5 @@ class TrainerConfig:
         check(self.patience >= 1, "trainer.patience", self.patience, "must be >= 1")
         check(0 < self.val_fraction < 1, "trainer.val_fraction", self.val_fraction, "must be in (0, 1)")
         check(self.max_samples >= 0, "trainer.max_samples", self.max_samples, "must be >= 0")
+        check(self.label_clip_ms >= 0, "trainer.label_clip_ms", self.label_clip_ms, "must be >= 0")
+        check(self.threads >= 0, "trainer.threads", self.threads, "must be >= 0")

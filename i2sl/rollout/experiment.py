@@ -60,4 +60,5 @@ def fly_experiment(world: World, controller: TruthController | ReadingsControlle
         seeds=seed + np.arange(e),
         takeoff_s=end.takeoff_s,
         end_reason=end.reason,
+        rejected=end.rejected,
     )

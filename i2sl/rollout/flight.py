@@ -9,13 +9,11 @@ import numpy as np
 
 from i2sl.control.interface import ReadingsController, TruthController, TruthView
 from i2sl.control.readings import ReadingWindow
+from i2sl.rollout.dagger import EXPERT, HOLD, LEARNER
 from i2sl.rollout.pilot import make_pilot, pilot_command
 from i2sl.rollout.world import ReadingBuffer, World, take_off
 from i2sl.sim.dynamics import step
 from i2sl.sim.metrics import step_metrics
-
-EXPERT, LEARNER, HOLD = 0, 1, 2
-EXECUTED_BY = ("expert", "learner", "hold")
 
 # A follower policy maps what the world offers to (setpoints (E, F, 3) [m/s], who flew (E, F) codes).
 FollowerPolicy = Callable[[TruthView, ReadingWindow, np.random.Generator], tuple[np.ndarray, np.ndarray]]

@@ -24,6 +24,7 @@ class FlightLog:
         seeds: (E,) the seed of each flight.
         takeoff_s: (E,) duration of the take-off phase before t = 0 [s].
         end_reason: (E,) str, "time", "collision" or "separation".
+        rejected: (E,) non-finite follower setpoints the autopilot refused (None if not counted).
     """
 
     t: np.ndarray
@@ -37,6 +38,7 @@ class FlightLog:
     seeds: np.ndarray
     takeoff_s: np.ndarray
     end_reason: np.ndarray
+    rejected: np.ndarray | None = None
 
     @property
     def flights(self) -> int:

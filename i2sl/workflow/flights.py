@@ -54,7 +54,8 @@ def summarize(log: FlightLog, dt: float, seed: int) -> dict:
     fm = flight_metrics(log.metrics, log.alive, dt)
     per_flight = [
         {k: (float(v[e]) if np.issubdtype(v.dtype, np.floating) else int(v[e])) for k, v in fm.items()}
-        | {"seed": int(log.seeds[e]), "end_reason": str(log.end_reason[e]), "takeoff_s": float(log.takeoff_s[e])}
+        | {"seed": int(log.seeds[e]), "end_reason": str(log.end_reason[e]), "takeoff_s": float(log.takeoff_s[e]),
+           "rejected_setpoints": int(log.rejected[e])}
         for e in range(log.flights)
     ]
     return {
@@ -79,7 +80,11 @@ def summarize(log: FlightLog, dt: float, seed: int) -> dict:
 def write_flight_outputs(out: Path, log: FlightLog, cfg: I2SLConfig, config_yaml: str, *, title: str,
                          rrd: bool, figures: bool) -> dict:
     """Write metrics.json, flight.parquet, .rrd, figures and config.yaml into ``out``."""
-    from i2sl.record import plot_distances, plot_trajectories, write_flight_rrd  # rerun/matplotlib at the edge
+    from i2sl.record import (  # rerun/matplotlib at the edge
+        plot_distances,
+        plot_trajectories,
+        write_flight_rrd,
+    )
 
     metrics = summarize(log, cfg.sim.control_dt, cfg.seed)
     (out / "config.yaml").write_text(config_yaml)

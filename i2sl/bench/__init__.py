@@ -1,0 +1,1 @@
+"""Benchmarks comparing i2sl's vectorised swarm world with peer simulators."""

@@ -1,0 +1,356 @@
+"""The one schema of every table i2sl writes: column names, arrow types, units and batch builders.
+
+Two tables:
+
+* ``samples``: one row per follower per control step (10 Hz) of a DAgger collection: what the
+  follower read, what the oracle would have done (the labels) and what was actually flown.
+* ``flight``: one row per agent (leader and followers) per control step: true state and command.
+
+Every arrow schema carries ``i2sl.schema_version`` (and ``samples`` also ``i2sl.followers``) in
+its metadata. ``SCHEMA_VERSION`` is ``major.minor``: a minor bump only adds columns, a major bump
+changes meaning, so readers refuse another major (:func:`check_schema_version`).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pyarrow as pa
+
+from i2sl.control.readings import CHANNELS
+from i2sl.errors import UserError
+
+SCHEMA_VERSION = "1.0"
+
+SAMPLES = "samples"
+FLIGHT = "flight"
+TABLES = (SAMPLES, FLIGHT)
+
+# schema-metadata keys (bytes in arrow, str here)
+META_VERSION = "i2sl.schema_version"
+META_TABLE = "i2sl.table"
+META_FOLLOWERS = "i2sl.followers"
+
+# columns shared by both tables
+EPISODE = "episode"
+STEP = "step"
+T = "t"
+AGENT = "agent"
+
+# samples
+ITERATION = "iteration"
+LEADER_OBS = "leader_obs"
+NEIGHBOR_OBS = "neighbor_obs"
+LABEL_MIGRATION = "label_migration"
+LABEL_REYNOLDS = "label_reynolds"
+LABEL_COMMAND = "label_command"
+ACTION = "action"
+EXECUTED_BY = "executed_by"
+BETA = "beta"
+
+# flight
+ROLE = "role"
+X, Y, Z = "x", "y", "z"
+VX, VY, VZ = "vx", "vy", "vz"
+CMD_VX, CMD_VY, CMD_VZ = "cmd_vx", "cmd_vy", "cmd_vz"
+CONTROLLER = "controller"
+
+OBS_CHANNELS = len(CHANNELS)  # 4: rss_dbm, azimuth, elevation, valid
+VEC = 3  # x, y, z of a velocity
+
+EXECUTED_BY_VALUES = ("expert", "learner", "hold", "blend")  # index = the int8 code in the dictionary
+ROLES = ("leader", "follower")
+
+_F32 = pa.float32()
+# Parquet's compliant nested layout names the list child "element"; declaring it so makes a
+# schema read back from disk equal to the declared one (pyarrow's default name is "item").
+_ELEMENT = pa.field("element", _F32)
+
+
+def _vec(width: int) -> pa.DataType:
+    """fixed_size_list<float32>[width] with the child named as parquet reads it back."""
+    return pa.list_(_ELEMENT, width)
+
+_EXECUTED_TYPE = pa.dictionary(pa.int8(), pa.string())
+_FLIGHT_FLOATS = (X, Y, Z, VX, VY, VZ, CMD_VX, CMD_VY, CMD_VZ)
+
+
+class ColumnDoc(NamedTuple):
+    """One row of the column reference (rendered into the README)."""
+
+    column: str
+    type: str
+    unit: str
+    meaning: str
+
+
+COLUMN_DOCS: dict[str, tuple[ColumnDoc, ...]] = {
+    SAMPLES: (
+        ColumnDoc(ITERATION, "int16", "-", "DAgger iteration that collected the row (0 = pure expert)"),
+        ColumnDoc(EPISODE, "int64", "-", "episode id, unique within a dataset version"),
+        ColumnDoc(STEP, "int32", "-", "control step within the episode (10 Hz)"),
+        ColumnDoc(T, "float32", "s", "time since the end of take-off"),
+        ColumnDoc(AGENT, "int16", "-", "follower id, 1..F (0 is the leader)"),
+        ColumnDoc(LEADER_OBS, "fixed_size_list<float32>[4]", "dBm, rad, rad, -",
+                  "the follower's reading of the leader: rss_dbm, azimuth, elevation, valid"),
+        ColumnDoc(NEIGHBOR_OBS, "fixed_size_list<float32>[(F-1)*4]", "dBm, rad, rad, -",
+                  "readings of the other followers in ascending id order, 4 values each"),
+        ColumnDoc(LABEL_MIGRATION, "fixed_size_list<float32>[3]", "m/s", "oracle v_mig (eq. 4)"),
+        ColumnDoc(LABEL_REYNOLDS, "fixed_size_list<float32>[3]", "m/s",
+                  "oracle v_sep + v_coh (eq. 2 + 3), unbounded"),
+        ColumnDoc(LABEL_COMMAND, "fixed_size_list<float32>[3]", "m/s",
+                  "oracle command: norm-bounded sum (eq. 5)"),
+        ColumnDoc(ACTION, "fixed_size_list<float32>[3]", "m/s", "velocity setpoint actually flown"),
+        ColumnDoc(EXECUTED_BY, "dictionary<int8, string>", "-",
+                  "who chose the executed action: expert, learner, hold (head start) or blend (beta-weighted sum)"),
+        ColumnDoc(BETA, "float32", "-", "DAgger mixing probability of the expert at this iteration"),
+    ),
+    FLIGHT: (
+        ColumnDoc(EPISODE, "int64", "-", "episode id, unique within a dataset version"),
+        ColumnDoc(STEP, "int32", "-", "control step within the episode (10 Hz)"),
+        ColumnDoc(T, "float32", "s", "time since the end of take-off"),
+        ColumnDoc(AGENT, "int16", "-", "agent id, 0 = leader, 1..F followers"),
+        ColumnDoc(ROLE, "string", "-", "leader or follower"),
+        *(ColumnDoc(c, "float32", "m", f"true {c} position (world frame)") for c in (X, Y, Z)),
+        *(ColumnDoc(c, "float32", "m/s", f"true {c[1]} velocity") for c in (VX, VY, VZ)),
+        *(ColumnDoc(c, "float32", "m/s", f"velocity setpoint, {c[-1]}") for c in (CMD_VX, CMD_VY, CMD_VZ)),
+        ColumnDoc(CONTROLLER, "string", "-", "name of the controller that flew the agent"),
+    ),
+}
+
+
+def column_docs_markdown(table: str) -> str:
+    """The column reference of ``table`` as a Markdown table (for the README)."""
+    lines = ["| column | type | unit | meaning |", "|---|---|---|---|"]
+    lines += [f"| `{d.column}` | {d.type} | {d.unit} | {d.meaning} |" for d in COLUMN_DOCS[table]]
+    return "\n".join(lines)
+
+
+def schema_major(version: str) -> int:
+    """The major number of a ``major.minor`` version string (ValueError if malformed)."""
+    major, _, minor = version.partition(".")
+    if not (major.isdigit() and minor.isdigit()):
+        raise ValueError(f"schema version {version!r} is not major.minor")
+    return int(major)
+
+
+def check_schema_version(found: object, where: str) -> None:
+    """Raise :class:`UserError` unless ``found`` has the major version this code reads.
+
+    Args:
+        found: the version recorded with the data (any type: it comes from a file).
+        where: the file it was read from, named in the message.
+    """
+    try:
+        ok = schema_major(str(found)) == schema_major(SCHEMA_VERSION)
+    except ValueError:
+        raise UserError(f"{where}: invalid schema version {found!r} (expected major.minor)") from None
+    if not ok:
+        raise UserError(f"{where}: schema version {found} is not readable by this i2sl "
+                        f"(reads {schema_major(SCHEMA_VERSION)}.x); re-collect or convert the data")
+
+
+def _metadata(table: str, **extra: object) -> dict[str, str]:
+    return {META_VERSION: SCHEMA_VERSION, META_TABLE: table, **{k: str(v) for k, v in extra.items()}}
+
+
+def samples_schema(followers: int) -> pa.Schema:
+    """The ``samples`` schema for swarms of ``followers`` followers (F >= 2).
+
+    F = 1 is refused: ``neighbor_obs`` would be a 0-wide fixed_size_list, which parquet cannot
+    round-trip (pyarrow 26 fails to read it back).
+    """
+    if followers < 2:
+        raise ValueError(f"followers={followers}: must be >= 2 (neighbor_obs needs a neighbour)")
+    return pa.schema(
+        [
+            (ITERATION, pa.int16()),
+            (EPISODE, pa.int64()),
+            (STEP, pa.int32()),
+            (T, _F32),
+            (AGENT, pa.int16()),
+            (LEADER_OBS, _vec(OBS_CHANNELS)),
+            (NEIGHBOR_OBS, _vec((followers - 1) * OBS_CHANNELS)),
+            (LABEL_MIGRATION, _vec(VEC)),
+            (LABEL_REYNOLDS, _vec(VEC)),
+            (LABEL_COMMAND, _vec(VEC)),
+            (ACTION, _vec(VEC)),
+            (EXECUTED_BY, _EXECUTED_TYPE),
+            (BETA, _F32),
+        ],
+        metadata=_metadata(SAMPLES, **{META_FOLLOWERS: followers}),
+    )
+
+
+def flight_schema() -> pa.Schema:
+    """The ``flight`` schema (one row per agent per control step)."""
+    return pa.schema(
+        [(EPISODE, pa.int64()), (STEP, pa.int32()), (T, _F32), (AGENT, pa.int16()), (ROLE, pa.string())]
+        + [(c, _F32) for c in _FLIGHT_FLOATS]
+        + [(CONTROLLER, pa.string())],
+        metadata=_metadata(FLIGHT),
+    )
+
+
+def followers_of(schema: pa.Schema) -> int:
+    """F recorded in a ``samples`` schema's metadata (ValueError if absent)."""
+    raw = (schema.metadata or {}).get(META_FOLLOWERS.encode())
+    if raw is None:
+        raise ValueError("schema has no i2sl.followers metadata")
+    return int(raw)
+
+
+# ---------------------------------------------------------------------------------------------
+# batch builders: numpy in, RecordBatch out, no Python loop over rows
+
+
+def _column(name: str, values: object, rows: int, dtype: type) -> pa.Array:
+    """A 1-D column of ``rows`` values; a scalar is broadcast (e.g. one beta per iteration)."""
+    arr = np.asarray(values)
+    if arr.ndim == 0:
+        arr = np.broadcast_to(arr, (rows,))
+    if arr.shape != (rows,):
+        raise ValueError(f"{name}: shape {arr.shape}, expected ({rows},)")
+    return pa.array(np.ascontiguousarray(arr, dtype=dtype))
+
+
+def _fixed(name: str, values: object, rows: int, width: int) -> pa.FixedSizeListArray:
+    """A fixed_size_list<float32>[width] column from any (rows, ...) array of rows*width values."""
+    arr = np.asarray(values, dtype=np.float32)
+    if arr.shape[:1] != (rows,) or arr.size != rows * width:
+        raise ValueError(f"{name}: shape {arr.shape}, expected ({rows}, {width}) values per row")
+    flat = pa.array(np.ascontiguousarray(arr).reshape(-1))  # zero-copy for contiguous float32
+    return pa.FixedSizeListArray.from_arrays(flat, type=_vec(width))
+
+
+def _codes(name: str, values: object, rows: int, vocabulary: tuple[str, ...]) -> np.ndarray:
+    """int8 codes into ``vocabulary`` from strings or already-coded ints (scalar broadcast)."""
+    arr = np.asarray(values)
+    if arr.ndim == 0:
+        arr = np.broadcast_to(arr, (rows,))
+    if arr.shape != (rows,):
+        raise ValueError(f"{name}: shape {arr.shape}, expected ({rows},)")
+    if arr.dtype.kind in "iu":
+        codes = arr.astype(np.int8)
+        bad = (arr < 0) | (arr >= len(vocabulary))
+    else:
+        words = arr.astype(str)
+        codes = np.full(rows, -1, dtype=np.int8)
+        for code, word in enumerate(vocabulary):  # a loop over the vocabulary, not the rows
+            codes[words == word] = code
+        bad = codes < 0
+    if bad.any():
+        raise ValueError(f"{name}: values must be one of {vocabulary}, got {np.unique(arr[bad])[:5]}")
+    return codes
+
+
+def samples_batch(
+    followers: int,
+    *,
+    iteration: object,
+    episode: object,
+    step: object,
+    t: object,
+    agent: object,
+    leader_obs: np.ndarray,
+    neighbor_obs: np.ndarray,
+    label_migration: np.ndarray,
+    label_reynolds: np.ndarray,
+    label_command: np.ndarray,
+    action: np.ndarray,
+    executed_by: object,
+    beta: object,
+) -> pa.RecordBatch:
+    """R ``samples`` rows from numpy arrays (row r = one follower at one step).
+
+    Args:
+        followers: F, fixes the width of ``neighbor_obs``.
+        iteration, episode, step, t, agent: (R,) or scalars (broadcast); t in [s], agent 1..F.
+        leader_obs: (R, 4) reading of the leader (see i2sl.control.readings).
+        neighbor_obs: (R, F-1, 4) or (R, (F-1)*4) readings of the other followers, ascending id.
+        label_migration, label_reynolds, label_command: (R, 3) oracle terms [m/s].
+        action: (R, 3) executed velocity setpoint [m/s].
+        executed_by: (R,) or scalar, "expert"/"learner"/"hold"/"blend" or their codes 0/1/2/3.
+        beta: (R,) or scalar expert mixing probability.
+
+    Returns:
+        A batch with exactly :func:`samples_schema` (followers).
+    """
+    rows = int(np.shape(leader_obs)[0])
+    schema = samples_schema(followers)
+    codes = _codes(EXECUTED_BY, executed_by, rows, EXECUTED_BY_VALUES)
+    columns = [
+        _column(ITERATION, iteration, rows, np.int16),
+        _column(EPISODE, episode, rows, np.int64),
+        _column(STEP, step, rows, np.int32),
+        _column(T, t, rows, np.float32),
+        _column(AGENT, agent, rows, np.int16),
+        _fixed(LEADER_OBS, leader_obs, rows, OBS_CHANNELS),
+        _fixed(NEIGHBOR_OBS, neighbor_obs, rows, (followers - 1) * OBS_CHANNELS),
+        _fixed(LABEL_MIGRATION, label_migration, rows, VEC),
+        _fixed(LABEL_REYNOLDS, label_reynolds, rows, VEC),
+        _fixed(LABEL_COMMAND, label_command, rows, VEC),
+        _fixed(ACTION, action, rows, VEC),
+        pa.DictionaryArray.from_arrays(pa.array(codes), pa.array(EXECUTED_BY_VALUES)),
+        _column(BETA, beta, rows, np.float32),
+    ]
+    return pa.RecordBatch.from_arrays(columns, schema=schema)
+
+
+def flight_batch(
+    *,
+    episode: object,
+    step: object,
+    t: object,
+    agent: object,
+    pos: np.ndarray,
+    vel: np.ndarray,
+    cmd: np.ndarray,
+    controller: str | object,
+    role: object | None = None,
+) -> pa.RecordBatch:
+    """R ``flight`` rows from numpy arrays (row r = one agent at one step).
+
+    Args:
+        episode, step, t, agent: (R,) or scalars (broadcast); t in [s], agent 0 = leader.
+        pos: (R, 3) true positions [m].
+        vel: (R, 3) true velocities [m/s].
+        cmd: (R, 3) velocity setpoints [m/s].
+        controller: controller name, a scalar or (R,) strings.
+        role: (R,) "leader"/"follower" (or codes 0/1); default derived from ``agent == 0``.
+
+    Returns:
+        A batch with exactly :func:`flight_schema`.
+    """
+    rows = int(np.shape(pos)[0])
+    agent_col = _column(AGENT, agent, rows, np.int16)
+    if role is None:
+        codes = (agent_col.to_numpy() != 0).astype(np.int8)
+    else:
+        codes = _codes(ROLE, role, rows, ROLES)
+    # string columns are stored plain (parquet dictionary-encodes them on disk anyway)
+    role_col = pa.DictionaryArray.from_arrays(pa.array(codes), pa.array(ROLES)).cast(pa.string())
+    ctrl = np.asarray(controller)
+    if ctrl.ndim == 0:
+        ctrl_col = pa.repeat(pa.scalar(str(ctrl), pa.string()), rows)
+    elif ctrl.shape == (rows,):
+        ctrl_col = pa.array(ctrl.astype(str), pa.string())
+    else:
+        raise ValueError(f"controller: shape {ctrl.shape}, expected () or ({rows},)")
+    vecs = []
+    for name, arr in (("pos", pos), ("vel", vel), ("cmd", cmd)):
+        a = np.asarray(arr, dtype=np.float32)
+        if a.shape != (rows, VEC):
+            raise ValueError(f"{name}: shape {a.shape}, expected ({rows}, 3)")
+        vecs += [pa.array(np.ascontiguousarray(a[:, k])) for k in range(VEC)]
+    columns = [
+        _column(EPISODE, episode, rows, np.int64),
+        _column(STEP, step, rows, np.int32),
+        _column(T, t, rows, np.float32),
+        agent_col,
+        role_col,
+        *vecs,
+        ctrl_col,
+    ]
+    return pa.RecordBatch.from_arrays(columns, schema=flight_schema())

@@ -1,0 +1,64 @@
+"""The learned controller a* = F1 + F2 (eq. 13), bounded to vmax, behind the readings interface."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from i2sl.control.interface import ReadingsController
+from i2sl.control.readings import ReadingWindow
+from i2sl.errors import UserError
+from i2sl.policy.checkpoint import load_checkpoint, model_path
+from i2sl.policy.models import I2SLNet
+
+
+class LearnedController(ReadingsController):
+    """One batched forward pass for all followers of all worlds; each row sees only its own readings."""
+
+    name = "learned"
+
+    def __init__(self, net: I2SLNet, vmax_ms: float) -> None:
+        self.net = net.eval()
+        self.vmax = vmax_ms
+        self.history = net.layout.history
+
+    @torch.inference_mode()
+    def command(self, window: ReadingWindow) -> np.ndarray:
+        """(E, F, 3) setpoints [m/s], finite and bounded by vmax whatever the readings hold."""
+        r = torch.from_numpy(np.ascontiguousarray(window.readings, dtype=np.float32))  # (E, F, H, N, 4)
+        e, f, h, n, c = r.shape
+        if h != self.history:
+            raise ValueError(f"reading window has {h} states, the model needs {self.history}")
+        lead = r[:, :, :, 0, :].reshape(e * f, h, c)
+        idx = torch.from_numpy(_neighbour_columns(f))  # (F, F-1) agent ids
+        nb = r[:, torch.arange(f)[:, None], :, idx, :]  # (F, F-1, E, H, 4) advanced indexing
+        nb = nb.permute(2, 0, 1, 3, 4).reshape(e * f, f - 1, h, c)
+        mig, rey = self.net(lead, nb)
+        a = torch.nan_to_num(mig + rey, nan=0.0, posinf=0.0, neginf=0.0)
+        norm = a.norm(dim=-1, keepdim=True)
+        a = a * torch.clamp(self.vmax / norm.clamp(min=1e-12), max=1.0)
+        return a.reshape(e, f, 3).double().numpy()
+
+
+def _neighbour_columns(followers: int) -> np.ndarray:
+    ids = np.arange(1, followers + 1)
+    return np.stack([np.delete(ids, i) for i in range(followers)])
+
+
+def load_learned_controller(cfg, iteration: int, followers: int) -> LearnedController:  # noqa: ANN001
+    """The controller of iteration ``iteration`` from ``cfg.paths.models``.
+
+    A ``paper`` model is tied to its training swarm size; a ``set`` model runs for any size.
+    """
+    path = model_path(cfg.paths.models, iteration)
+    if not path.is_file():
+        raise UserError(f"no model for iteration {iteration}: {path} is missing (run `i2sl train iteration={iteration}`)")
+    net, model_cfg, _ = load_checkpoint(path)
+    trained = net.layout.followers
+    if model_cfg.name == "paper" and trained != followers:
+        raise UserError(f"{path}: a model=paper network trained for {trained} followers cannot fly "
+                        f"swarm.followers={followers} (its input size is fixed; model=set generalises)")
+    if net.layout.floor_dbm != cfg.sensor.sensitivity_dbm:
+        raise UserError(f"{path}: trained with sensor sensitivity {net.layout.floor_dbm} dBm, "
+                        f"this run's sensor.sensitivity_dbm is {cfg.sensor.sensitivity_dbm}")
+    return LearnedController(net, cfg.flocking.vmax_ms)

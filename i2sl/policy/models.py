@@ -1,0 +1,77 @@
+"""F1 and F2 (paper §3.3-3.4, eq. 11-13) as torch modules."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from i2sl.policy.config import ModelConfig
+from i2sl.policy.features import VALID, FeatureLayout, encode
+
+_ACT = {"sigmoid": nn.Sigmoid, "relu": nn.ReLU, "tanh": nn.Tanh, "silu": nn.SiLU}
+
+
+def mlp(inputs: int, cfg: ModelConfig, outputs: int = 3, dropout: float = 0.0) -> nn.Sequential:
+    """``layers`` hidden layers of ``hidden`` units, Glorot-initialised, dropout on the input."""
+    mods: list[nn.Module] = [nn.Dropout(dropout)] if dropout > 0 else []
+    width = inputs
+    for _ in range(cfg.layers):
+        mods += [nn.Linear(width, cfg.hidden), _ACT[cfg.activation]()]
+        width = cfg.hidden
+    mods.append(nn.Linear(width, outputs))
+    for m in mods:
+        if isinstance(m, nn.Linear):
+            nn.init.xavier_uniform_(m.weight)  # Glorot (paper §4.4)
+            nn.init.zeros_(m.bias)
+    return nn.Sequential(*mods)
+
+
+class I2SLNet(nn.Module):
+    """a* = F1(leader window) + F2(neighbour windows), with the input standardisation inside.
+
+    Shapes: ``leader`` (B, H, 4) raw readings of the leader; ``neighbours`` (B, K, H, 4) raw readings
+    of the K other followers (ascending id). ``paper`` needs K = F - 1 of the training swarm;
+    ``set`` works for any K (shared per-neighbour network, mean over received neighbours).
+    """
+
+    def __init__(self, cfg: ModelConfig, layout: FeatureLayout) -> None:
+        super().__init__()
+        self.kind = cfg.name
+        self.layout = layout
+        c, h, k = layout.channels, layout.history, layout.followers - 1
+        self.register_buffer("mean", torch.zeros(c))
+        self.register_buffer("std", torch.ones(c))
+        drop = cfg.dropout if cfg.name == "paper" else 0.0
+        self.f1 = mlp(h * c, cfg, dropout=drop)
+        self.f2 = mlp(h * c * k, cfg, dropout=drop) if cfg.name == "paper" else mlp(h * c, cfg, dropout=drop)
+
+    def set_normalisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
+        """Per-channel statistics of the encoded training inputs."""
+        self.mean.copy_(mean)
+        self.std.copy_(torch.clamp(std, min=1e-6))
+
+    def normalise(self, raw: torch.Tensor) -> torch.Tensor:
+        """Encoded, standardised inputs (..., C) of raw readings (..., 4)."""
+        return (encode(raw, self.layout) - self.mean) / self.std
+
+    @staticmethod
+    def received(neighbours: torch.Tensor) -> torch.Tensor:
+        """(B, K) bool, the newest reading of each neighbour was received (and finite)."""
+        newest = neighbours[:, :, -1]
+        return (newest[..., VALID] > 0.5) & torch.isfinite(newest).all(-1)
+
+    def heads(self, leader: torch.Tensor, neighbours: torch.Tensor, got: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """F1 and F2 on standardised inputs: leader (B, H, C), neighbours (B, K, H, C), got (B, K)."""
+        b = leader.shape[0]
+        mig = self.f1(leader.reshape(b, -1))
+        if self.kind == "paper":
+            rey = self.f2(neighbours.transpose(1, 2).reshape(b, -1))  # concatenation, time-major (H, K, C)
+        else:
+            per = self.f2(neighbours.reshape(b, neighbours.shape[1], -1))  # (B, K, 3) one shared net per neighbour
+            w = got.to(per.dtype) / got.sum(dim=1, keepdim=True).clamp(min=1).to(per.dtype)
+            rey = (per * w[..., None]).sum(dim=1)  # mean over received neighbours (as eq. 2-3 divide by |N_i|)
+        return mig, rey
+
+    def forward(self, leader: torch.Tensor, neighbours: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(migration (B, 3), reynolds (B, 3)) velocities [m/s] from raw readings."""
+        return self.heads(self.normalise(leader), self.normalise(neighbours), self.received(neighbours))

@@ -1,0 +1,173 @@
+"""Supervised training of F1 and F2 on windows of expert-labelled samples (paper §3.3, §4.4)."""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from i2sl.policy.config import ModelConfig, TrainerConfig
+from i2sl.policy.features import FeatureLayout, encode
+from i2sl.policy.models import I2SLNet
+from i2sl.policy.windows import split_by_episode, window_index
+
+
+@dataclass
+class TrainingData:
+    """Sample rows sorted by track (iteration, episode, agent) and step.
+
+    Attributes:
+        iteration, episode, agent, step: (R,) row keys.
+        leader: (R, 4) float32 readings of the leader.
+        neighbours: (R, K, 4) float32 readings of the other followers (ascending id).
+        label_migration, label_reynolds: (R, 3) float32 expert labels [m/s].
+    """
+
+    iteration: np.ndarray
+    episode: np.ndarray
+    agent: np.ndarray
+    step: np.ndarray
+    leader: np.ndarray
+    neighbours: np.ndarray
+    label_migration: np.ndarray
+    label_reynolds: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.step)
+
+
+@dataclass
+class TrainResult:
+    """A trained network and how training went."""
+
+    net: I2SLNet
+    epochs: list[dict] = field(default_factory=list)  # per epoch: train/val losses
+    best_epoch: int = 0
+    val_loss: float = float("inf")  # best validation loss (F1 + F2 MSE) [(m/s)^2]
+    val_mse_migration: float = float("inf")
+    val_mse_reynolds: float = float("inf")
+    val_nmse_reynolds: float = float("inf")  # validation MSE / variance of the F2 label
+    train_rows: int = 0
+    val_rows: int = 0
+
+
+def fit_normalisation(net: I2SLNet, leader: torch.Tensor, neighbours: torch.Tensor) -> None:
+    """Per-channel mean/std of the encoded training inputs (received readings only)."""
+    enc = torch.cat([encode(leader, net.layout), encode(neighbours.reshape(-1, 4), net.layout)])
+    got = enc[:, -1] > 0.5  # the valid channel is last in both encodings
+    sample = enc[got] if got.any() else enc
+    mean, std = sample.mean(dim=0), sample.std(dim=0)
+    # a channel that never varied in training (e.g. elevation when every quad flew at 45 m) is
+    # left unscaled: dividing by its ~0 spread would blow up the first different value in flight
+    flat = ~(std > 1e-3)
+    mean, std = torch.where(flat, 0.0, mean), torch.where(flat, 1.0, std)
+    mean[-1], std[-1] = 0.0, 1.0  # the valid flag stays 0/1
+    net.set_normalisation(mean, std)
+
+
+def _clip(labels: np.ndarray, clip: float) -> np.ndarray:
+    if clip <= 0:
+        return labels
+    n = np.linalg.norm(labels, axis=-1, keepdims=True)
+    return labels * np.minimum(1.0, clip / np.maximum(n, 1e-12))
+
+
+def train_model(data: TrainingData, model_cfg: ModelConfig, trainer_cfg: TrainerConfig, layout: FeatureLayout,
+                seed: int, init: I2SLNet | None = None,
+                on_batch: Callable[[int, int, int], None] | None = None) -> TrainResult:
+    """Train F1 and F2 with Adam, an 80/20 split by episode and early stopping on validation loss.
+
+    Args:
+        data: sorted sample rows.
+        model_cfg: architecture.
+        trainer_cfg: optimiser and schedule.
+        layout: feature layout (history, encoding, swarm size).
+        seed: seed of the split, initialisation, shuffling and dropout.
+        init: start from this network (warm start from the previous iteration), normalisation kept.
+        on_batch: progress callback (epoch, batch, batches per epoch).
+    """
+    rng = np.random.default_rng(seed)
+    with torch.random.fork_rng(devices=[]):  # no global RNG side effects outside this function
+        torch.manual_seed(seed)
+        if trainer_cfg.threads:
+            torch.set_num_threads(trainer_cfg.threads)
+        return _train(data, model_cfg, trainer_cfg, layout, rng, init, on_batch)
+
+
+def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # noqa: ANN001
+    widx = torch.from_numpy(window_index(data.iteration, data.episode, data.agent, data.step, layout.history))
+    val = split_by_episode(data.iteration, data.episode, tc.val_fraction, rng)
+    tr_rows = np.flatnonzero(~val)
+    va_rows = np.flatnonzero(val)
+    lead = torch.from_numpy(np.ascontiguousarray(data.leader, dtype=np.float32))
+    nb = torch.from_numpy(np.ascontiguousarray(data.neighbours, dtype=np.float32))
+    y_m = torch.from_numpy(data.label_migration.astype(np.float32))
+    y_r = torch.from_numpy(_clip(data.label_reynolds, tc.label_clip_ms).astype(np.float32))
+    if init is not None:
+        net = copy.deepcopy(init)
+    else:
+        net = I2SLNet(model_cfg, layout)
+        fit_normalisation(net, lead[tr_rows], nb[tr_rows])
+    with torch.no_grad():  # encode and standardise every row once; batches only gather
+        e_lead = net.normalise(lead)
+        e_nb = net.normalise(nb)
+        got = (nb[:, :, 3] > 0.5) & torch.isfinite(nb).all(-1)  # (R, K) received, per row
+    opt = torch.optim.Adam(net.parameters(), lr=tc.lr, betas=(tc.beta1, tc.beta2), eps=tc.eps)
+    result = TrainResult(net=net, train_rows=len(tr_rows), val_rows=len(va_rows))
+    best_state = copy.deepcopy(net.state_dict())
+    stale = 0
+    var_r = float(y_r[va_rows].var(dim=0).sum()) if len(va_rows) else 1.0
+    tr_t = torch.from_numpy(tr_rows)
+    for epoch in range(tc.max_epochs):
+        net.train()
+        order = tr_t[torch.randperm(len(tr_t))]
+        if tc.max_samples:
+            order = order[: tc.max_samples]
+        bs = tc.batch_size
+        batches = (len(order) + bs - 1) // bs
+        for b in range(batches):
+            rows = order[b * bs:(b + 1) * bs]
+            w = widx[rows]  # (B, H)
+            mig, rey = net.heads(e_lead[w], e_nb[w].transpose(1, 2), got[rows])
+            loss = torch.mean((mig - y_m[rows]) ** 2) * 3 + torch.mean((rey - y_r[rows]) ** 2) * 3
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            if on_batch is not None and b % 256 == 0:
+                on_batch(epoch, b, batches)
+        mse_m, mse_r = evaluate_mse(net, e_lead, e_nb, got, widx, y_m, y_r, va_rows if len(va_rows) else tr_rows)
+        vloss = mse_m + mse_r
+        result.epochs.append({"epoch": epoch + 1, "val_loss": vloss, "val_mse_migration": mse_m,
+                              "val_mse_reynolds": mse_r})
+        if vloss < result.val_loss - 1e-7:
+            result.val_loss, result.best_epoch = vloss, epoch + 1
+            result.val_mse_migration, result.val_mse_reynolds = mse_m, mse_r
+            result.val_nmse_reynolds = mse_r / max(var_r, 1e-12)
+            best_state = copy.deepcopy(net.state_dict())
+            stale = 0
+        else:
+            stale += 1
+            if stale >= tc.patience:
+                break
+    net.load_state_dict(best_state)
+    net.eval()
+    return result
+
+
+@torch.no_grad()
+def evaluate_mse(net: I2SLNet, e_lead: torch.Tensor, e_nb: torch.Tensor, got: torch.Tensor, widx: torch.Tensor,
+                 y_m: torch.Tensor, y_r: torch.Tensor, rows: np.ndarray, batch: int = 16384) -> tuple[float, float]:
+    """Mean squared error per vector ((m/s)^2, summed over x, y, z) of F1 and F2 on ``rows``."""
+    net.eval()
+    sm = sr = 0.0
+    for b in range(0, len(rows), batch):
+        r = torch.from_numpy(rows[b:b + batch])
+        w = widx[r]
+        mig, rey = net.heads(e_lead[w], e_nb[w].transpose(1, 2), got[r])
+        sm += float(((mig - y_m[r]) ** 2).sum())
+        sr += float(((rey - y_r[r]) ** 2).sum())
+    n = max(len(rows), 1)
+    return sm / n, sr / n

@@ -1,0 +1,133 @@
+"""`i2sl evaluate iteration=i`: the iteration's controller against the oracle and the sensor baseline.
+
+K seeded flights per cell (experiment x spawn), every controller on the same seeds (so the same
+spawns and sensor-noise streams), one row per flight in ``metrics.parquet``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from i2sl.config.schema import I2SLConfig
+from i2sl.rollout.config import ExperimentConfig, LeaderConfig
+from i2sl.rollout.experiment import fly_experiment
+from i2sl.rollout.log import FlightLog
+from i2sl.sim.metrics import flight_metrics
+from i2sl.workflow.build import make_controller, world_from_config
+from i2sl.workflow.seeding import derive_rng
+
+PATHS = {"zigzag": {"pilot": "zigzag", "repeats": 3}, "square": {"pilot": "square", "repeats": 2}}
+BAR = 0.25  # the issue's bar: median d_min and d_max within +-25 % of the oracle's
+
+
+def cell_config(cfg: I2SLConfig, experiment: str, spawn: str) -> I2SLConfig:
+    """The config of one evaluation cell (leader path and spawn replaced)."""
+    leader = dataclasses.replace(cfg.leader, **PATHS[experiment])
+    exp = ExperimentConfig(name=experiment, flights=cfg.evaluate.flights, tail_s=cfg.experiment.tail_s,
+                           max_duration_s=cfg.experiment.max_duration_s, record=cfg.evaluate.rrd,
+                           figures=cfg.evaluate.figures)
+    swarm = dataclasses.replace(cfg.swarm, spawn=spawn)
+    assert isinstance(leader, LeaderConfig)
+    return dataclasses.replace(cfg, leader=leader, experiment=exp, swarm=swarm)
+
+
+def flight_rows(log: FlightLog, dt: float, **keys: object) -> pd.DataFrame:
+    """One row per flight of a log, with the cell's keys."""
+    fm = flight_metrics(log.metrics, log.alive, dt)
+    df = pd.DataFrame({k: np.asarray(v) for k, v in fm.items()})
+    df.insert(0, "flight", np.arange(log.flights))
+    df.insert(1, "seed", log.seeds)
+    for i, (k, v) in enumerate(keys.items()):
+        df.insert(i, k, v)
+    df["end_reason"] = log.end_reason
+    if log.rejected is not None:
+        df["rejected_setpoints"] = log.rejected
+    return df
+
+
+def summarize(df: pd.DataFrame) -> pd.DataFrame:
+    """The iteration table: per controller and cell, flights with collision/separation and medians."""
+    g = df.groupby(["controller", "experiment", "spawn"], sort=False)
+    out = g.agg(flights=("flight", "size"),
+                collision_flights=("collisions", lambda s: int((s > 0).sum())),
+                separation_flights=("separations", lambda s: int((s > 0).sum())),
+                median_d_min=("d_min", "median"), median_d_max=("d_max", "median"),
+                mean_leader_distance=("mean_leader_distance_m", "mean")).reset_index()
+    oracle = out[out.controller == "oracle"].set_index(["experiment", "spawn"])
+    rel_min, rel_max = [], []
+    for _, r in out.iterrows():
+        key = (r.experiment, r.spawn)
+        if key in oracle.index:
+            rel_min.append(r.median_d_min / oracle.loc[key, "median_d_min"] - 1)
+            rel_max.append(r.median_d_max / oracle.loc[key, "median_d_max"] - 1)
+        else:
+            rel_min.append(np.nan)
+            rel_max.append(np.nan)
+    out["d_min_vs_oracle"] = rel_min
+    out["d_max_vs_oracle"] = rel_max
+    out["meets_bar"] = ((out.collision_flights == 0) & (out.separation_flights == 0)
+                        & (out.d_min_vs_oracle.abs() <= BAR) & (out.d_max_vs_oracle.abs() <= BAR))
+    return out
+
+
+def markdown_table(summary: pd.DataFrame) -> str:
+    """summary.md's table."""
+    head = ("| controller | experiment | spawn | flights | with collision | with separation | median d_min [m] "
+            "| median d_max [m] | mean leader dist [m] | d_min vs oracle | d_max vs oracle | bar |")
+    lines = [head, "|" + "---|" * 12]
+    for _, r in summary.iterrows():
+        lines.append(f"| {r.controller} | {r.experiment} | {r.spawn} | {r.flights} | {r.collision_flights} | "
+                     f"{r.separation_flights} | {r.median_d_min:.2f} | {r.median_d_max:.2f} | "
+                     f"{r.mean_leader_distance:.2f} | {r.d_min_vs_oracle:+.0%} | {r.d_max_vs_oracle:+.0%} | "
+                     f"{'yes' if r.meets_bar else 'no'} |")
+    return "\n".join(lines) + "\n"
+
+
+def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
+                 on_progress: Callable[[str], None] | None = None) -> dict:
+    """Fly every cell for every controller; write metrics.parquet, summary.md, figures, .rrd files."""
+    from i2sl.record import plot_distances, plot_trajectories, write_flight_rrd
+
+    it = cfg.iteration.index
+    frames = []
+    for exp in cfg.evaluate.experiments:
+        for spawn in cfg.evaluate.spawns:
+            ccfg = cell_config(cfg, exp, spawn)
+            world = world_from_config(ccfg)
+            for name in cfg.evaluate.controllers:
+                controller = make_controller(ccfg, world, name, iteration=it)
+                rng = derive_rng(cfg.seed, "evaluate", exp, spawn)  # same stream for every controller
+                log = fly_experiment(world, controller, ccfg.experiment, rng, cfg.seed)
+                frames.append(flight_rows(log, cfg.sim.control_dt, iteration=it, controller=name,
+                                          experiment=exp, spawn=spawn, sensor=cfg.sensor.profile))
+                cell = out / f"{exp}-{spawn}-{name}"
+                cell.mkdir(parents=True)
+                if cfg.evaluate.rrd:
+                    for e in range(log.flights):
+                        write_flight_rrd(cell / f"flight_{e:03d}.rrd", log, e,
+                                         title=f"iteration {it} {name} {exp} {spawn} flight {e}")
+                if cfg.evaluate.figures:
+                    title = f"iter {it} - {name} - {exp} - {spawn} spawn"
+                    plot_trajectories(cell / "trajectory.png", log, 0, title=title)
+                    plot_distances(cell / "distances.png", log, 0, title=title,
+                                   collision_m=cfg.sim.collision_distance_m)
+                if on_progress is not None:
+                    on_progress(f"{exp}/{spawn}/{name}")
+    df = pd.concat(frames, ignore_index=True)
+    df.to_parquet(out / "metrics.parquet", index=False)
+    summary = summarize(df)
+    (out / "summary.md").write_text(f"# Evaluation, iteration {it}, sensor {cfg.sensor.profile}\n\n"
+                                    + markdown_table(summary))
+    (out / "config.yaml").write_text(config_yaml)
+    learned = summary[summary.controller == "learned"]
+    result = {"iteration": it, "sensor": cfg.sensor.profile, "flights": int(len(df)),
+              "learned_meets_bar_all_cells": bool(len(learned) and learned.meets_bar.all()),
+              "cells": json.loads(summary.to_json(orient="records"))}
+    (out / "summary.json").write_text(json.dumps(result, indent=2))
+    return result

@@ -1,0 +1,38 @@
+"""Which dataset version holds what: E_i (collected in iteration i) and E after iteration i.
+
+All versions live in one dataset (``collect.dataset``); each manifest's ``extra`` says its kind
+("collected" or "aggregated") and its iteration, so the iteration chain is found, not guessed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from i2sl.data.manifest import load_manifest, version_dirs
+from i2sl.errors import UserError
+
+COLLECTED, AGGREGATED = "collected", "aggregated"
+
+
+def find_version(root: str | Path, name: str, kind: str, iteration: int) -> Path | None:
+    """The newest version of ``kind`` for ``iteration``, or None."""
+    base = Path(root) / name
+    if not base.is_dir():
+        return None
+    for _, _, path in reversed(version_dirs(base)):
+        try:
+            extra = load_manifest(path).get("extra", {})
+        except UserError:
+            continue
+        if extra.get("kind") == kind and extra.get("iteration") == iteration:
+            return path
+    return None
+
+
+def require_version(root: str | Path, name: str, kind: str, iteration: int) -> Path:
+    """Like :func:`find_version`, but a missing version is a user error naming the fix."""
+    path = find_version(root, name, kind, iteration)
+    if path is None:
+        fix = f"i2sl collect iteration={iteration}" if kind == COLLECTED else f"i2sl aggregate iteration={iteration}"
+        raise UserError(f"no {kind} dataset for iteration {iteration} in {Path(root) / name} (run `{fix}`)")
+    return path

@@ -1,0 +1,96 @@
+"""`i2sl report`: iterations 1..n side by side with the oracle and the sensor baseline (paper Figs. 1-4)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from i2sl.config.schema import I2SLConfig
+from i2sl.errors import UserError
+from i2sl.rollout.experiment import fly_experiment
+from i2sl.workflow.build import make_controller, world_from_config
+from i2sl.workflow.evaluate import cell_config, markdown_table, summarize
+from i2sl.workflow.seeding import derive_rng
+
+
+def iteration_table(cfg: I2SLConfig, evals: list[pd.DataFrame]) -> pd.DataFrame:
+    """One row per iteration (learned, all cells pooled), then the oracle and the baseline."""
+    rows = []
+
+    def pooled(df: pd.DataFrame, label: str, **extra: object) -> dict:
+        return {"row": label, **extra, "flights": len(df),
+                "collision_flights": int((df.collisions > 0).sum()),
+                "separation_flights": int((df.separations > 0).sum()),
+                "median_d_min": float(df.d_min.median()), "median_d_max": float(df.d_max.median()),
+                "mean_leader_distance": float(df.mean_leader_distance_m.mean())}
+
+    for i, df in enumerate(evals, start=1):
+        train = Path(cfg.paths.models) / f"iter{i}" / "train.json"
+        t = json.loads(train.read_text()) if train.is_file() else {}
+        rows.append(pooled(df[df.controller == "learned"], f"iteration {i}", beta=cfg.beta.beta(i),
+                           samples=t.get("samples"), val_loss=t.get("val_loss"),
+                           val_nmse_f2=t.get("val_nmse_reynolds")))
+    last = evals[-1]
+    for name, label in (("oracle", "oracle (true positions)"), ("inverted", "sensor-inverted Reynolds")):
+        if (last.controller == name).any():
+            rows.append(pooled(last[last.controller == name], label))
+    return pd.DataFrame(rows)
+
+
+def _md(df: pd.DataFrame) -> str:
+    cols = ["row", "beta", "samples", "val_loss", "val_nmse_f2", "flights", "collision_flights",
+            "separation_flights", "median_d_min", "median_d_max", "mean_leader_distance"]
+    head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
+    body = ""
+    for _, r in df.iterrows():
+        vals = []
+        for c in cols:
+            v = r.get(c)
+            if v is None or (isinstance(v, float) and np.isnan(v)):
+                vals.append("")
+            elif isinstance(v, float):
+                vals.append(f"{v:.4g}" if c in ("val_loss", "val_nmse_f2") else f"{v:.2f}")
+            else:
+                vals.append(str(v))
+        body += "| " + " | ".join(vals) + " |\n"
+    return head + body
+
+
+def run_report(cfg: I2SLConfig, out: Path) -> dict:
+    """Write report.md, iterations.csv and figure grids into ``out``."""
+    from i2sl.record import plot_grid
+
+    n = cfg.report.iterations
+    evals = []
+    for i in range(1, n + 1):
+        p = Path(f"{cfg.report.evals}{i}") / "metrics.parquet"
+        if not p.is_file():
+            raise UserError(f"report: {p} is missing (run `i2sl evaluate iteration={i} out={p.parent}`)")
+        evals.append(pd.read_parquet(p))
+    table = iteration_table(cfg, evals)
+    table.to_csv(out / "iterations.csv", index=False)
+    panels = []  # the same zigzag flight (seed, line spawn) for every controller, like Figs. 1-4
+    zcfg = dataclasses.replace(cell_config(cfg, "zigzag", "line"),
+                               experiment=dataclasses.replace(cell_config(cfg, "zigzag", "line").experiment, flights=1))
+    world = world_from_config(zcfg)
+    for label, name, it in [(f"iteration {i}", "learned", i) for i in range(1, n + 1)] + [
+            ("oracle", "oracle", n), ("sensor-inverted", "inverted", n)]:
+        ctrl = make_controller(zcfg, world, name, iteration=it)
+        log = fly_experiment(world, ctrl, zcfg.experiment, derive_rng(cfg.seed, "report"), cfg.seed)
+        panels.append((label, log, 0))
+    plot_grid(out / "trajectories.png", panels, kind="trajectory", columns=min(len(panels), 3))
+    plot_grid(out / "distances.png", panels, kind="distances", columns=min(len(panels), 3),
+              collision_m=cfg.sim.collision_distance_m)
+    final = summarize(evals[-1])
+    text = (f"# I2SL report: {n} iterations, model={cfg.model.name}, sensor={cfg.sensor.profile}\n\n"
+            "Learned rows pool every evaluation flight of that iteration (zigzag and square, line and random "
+            "spawns); the oracle and the baseline rows come from the last iteration's evaluation (same seeds).\n\n"
+            + _md(table) + f"\n## Iteration {n} per cell\n\n" + markdown_table(final)
+            + "\n![trajectories](trajectories.png)\n\n![distances](distances.png)\n")
+    (out / "report.md").write_text(text)
+    return {"iterations": n, "rows": json.loads(table.to_json(orient="records")),
+            "final_meets_bar": bool(final[final.controller == "learned"].meets_bar.all())}
