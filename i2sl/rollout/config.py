@@ -23,7 +23,9 @@ class LeaderConfig:
     leg_m: float = 6.0  # zigzag/square leg length [m] (original: about 6 m)
     repeats: int = 3  # how often the zigzag (3) or square (2) pattern is flown
     path: str | None = None  # pilot="waypoints": CSV with header x,y,z, relative to the leader's start [m]
-    duration_s: float = 80.0  # pilot="random": how long the leader flies its direction [s] (paper: 80)
+    duration_s: float = 80.0  # pilot="random": how long the leader flies [s] (paper: 80)
+    turn_every_s: float = 0.0  # pilot="random": mean time between random heading changes [s] (0 = one straight line, the paper)
+    speed_min_ms: float = 0.0  # pilot="random": per-episode speed uniform in [speed_min_ms, speed_ms] (0 = always speed_ms)
     acceptance_m: float = 0.25  # a waypoint counts as reached within this distance [m]
 
     def __post_init__(self) -> None:
@@ -36,6 +38,9 @@ class LeaderConfig:
         check(self.repeats >= 1, "leader.repeats", self.repeats, "must be >= 1")
         check(self.duration_s > 0, "leader.duration_s", self.duration_s, "must be > 0")
         check(self.acceptance_m > 0, "leader.acceptance_m", self.acceptance_m, "must be > 0")
+        check(self.turn_every_s >= 0, "leader.turn_every_s", self.turn_every_s, "must be >= 0")
+        check(0 <= self.speed_min_ms <= self.speed_ms, "leader.speed_min_ms", self.speed_min_ms,
+              "must be in [0, leader.speed_ms]")
         check(self.pilot != "waypoints" or bool(self.path), "leader.path", self.path,
               "is required with experiment=waypoints (a CSV file with header x,y,z)")
 

@@ -23,13 +23,13 @@ class Pilot:
     Attributes:
         waypoints: (E, W, 3) absolute waypoints [m], flown in order in straight segments.
         index: (E,) next waypoint of each world (W when the path is done).
-        speed: leader speed [m/s].
+        speed: (E,) leader speed of each world [m/s].
         acceptance: a waypoint is reached within this distance [m].
     """
 
     waypoints: np.ndarray
     index: np.ndarray
-    speed: float
+    speed: np.ndarray
     acceptance: float
 
     @property
@@ -64,13 +64,26 @@ def read_waypoints(path: str | Path) -> np.ndarray:
     return pts
 
 
-def relative_path(cfg: LeaderConfig, rng: np.random.Generator, worlds: int) -> np.ndarray:
+def _random_path(cfg: LeaderConfig, rng: np.random.Generator, worlds: int, speed: np.ndarray) -> np.ndarray:
+    """One random horizontal direction per episode (the paper), or a random walk of straight legs
+    with a new uniformly random heading every Exp(turn_every_s) seconds; (E, W, 3) [m]."""
+    if cfg.turn_every_s <= 0:
+        phi = rng.random(worlds) * 2 * np.pi
+        wp = np.stack([np.cos(phi), np.sin(phi), np.zeros(worlds)], axis=-1) * (speed * cfg.duration_s)[:, None]
+        return wp[:, None, :]
+    legs = int(np.ceil(3 * cfg.duration_s / cfg.turn_every_s)) + 1  # enough legs to outlast the episode
+    dur = rng.exponential(cfg.turn_every_s, size=(worlds, legs))
+    dur[:, -1] = cfg.duration_s  # the last leg never ends before the episode does
+    phi = rng.random((worlds, legs)) * 2 * np.pi
+    step = np.stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)], axis=-1) * (speed[:, None] * dur)[..., None]
+    return np.cumsum(step, axis=1)
+
+
+def relative_path(cfg: LeaderConfig, rng: np.random.Generator, worlds: int,
+                  speed: np.ndarray | None = None) -> np.ndarray:
     """Waypoints relative to the leader's start, (E, W, 3) [m]."""
     if cfg.pilot == "random":
-        phi = rng.random(worlds) * 2 * np.pi  # one random horizontal direction per episode
-        dist = cfg.speed_ms * cfg.duration_s
-        wp = np.stack([np.cos(phi), np.sin(phi), np.zeros(worlds)], axis=-1) * dist
-        return wp[:, None, :]
+        return _random_path(cfg, rng, worlds, np.full(worlds, cfg.speed_ms) if speed is None else speed)
     if cfg.pilot == "waypoints":
         pts = read_waypoints(cfg.path or "")
         return np.broadcast_to(pts, (worlds, *pts.shape)).copy()
@@ -90,9 +103,12 @@ def make_pilot(cfg: LeaderConfig, start: np.ndarray, rng: np.random.Generator) -
         start: (E, 3) leader positions at the start [m].
         rng: generator (the random pilot draws its direction).
     """
-    wp = relative_path(cfg, rng, start.shape[0]) + start[:, None, :]
-    return Pilot(waypoints=wp, index=np.zeros(start.shape[0], dtype=np.int64),
-                 speed=cfg.speed_ms, acceptance=cfg.acceptance_m)
+    e = start.shape[0]
+    speed = np.full(e, cfg.speed_ms)
+    if cfg.pilot == "random" and cfg.speed_min_ms > 0:
+        speed = rng.uniform(cfg.speed_min_ms, cfg.speed_ms, size=e)
+    wp = relative_path(cfg, rng, e, speed) + start[:, None, :]
+    return Pilot(waypoints=wp, index=np.zeros(e, dtype=np.int64), speed=speed, acceptance=cfg.acceptance_m)
 
 
 def pilot_command(pilot: Pilot, leader_pos: np.ndarray) -> tuple[Pilot, np.ndarray]:
@@ -118,6 +134,6 @@ def pilot_command(pilot: Pilot, leader_pos: np.ndarray) -> tuple[Pilot, np.ndarr
     target = pilot.waypoints[rows, np.minimum(idx, w - 1)]
     to = target - leader_pos
     dist = np.linalg.norm(to, axis=-1, keepdims=True)
-    cmd = pilot.speed * to / np.maximum(dist, 1e-9)
+    cmd = pilot.speed[:, None] * to / np.maximum(dist, 1e-9)
     cmd = np.where((idx < w)[:, None], cmd, 0.0)
     return replace(pilot, index=idx), cmd

@@ -1,0 +1,9 @@
+# A more varied pilot for collection: the paper's random direction, but with a new random heading
+# every ~10 s (exponential) and a per-episode speed in [0.5, 1.0] m/s, so the data also holds
+# turns, a leader as fast as the followers, and spread-out swarms (see README: what closes the gap).
+pilot: random
+speed_ms: 1.0
+speed_min_ms: 0.5
+turn_every_s: 10.0
+head_start_s: 5.0
+duration_s: 80.0
