@@ -1,8 +1,9 @@
 # @package _global_
 # Collection episodes (paper §3.2): start hovering, leader flies one random direction at 0.7 m/s
-# for 80 s after take-off; new random spawn every episode, a share from the paper's line spawn.
+# for 80 s after take-off (leader=collect); by default with random turns and speeds (leader=collect_turns,
+# see README); new random spawn every episode, a share from the paper's line spawn.
 defaults:
-  - override /leader: collect
+  - override /leader: collect_turns  # the paper's straight line: leader=collect
 experiment:
   name: collect
   tail_s: 0.0

@@ -90,11 +90,15 @@ def train_model(data: TrainingData, model_cfg: ModelConfig, trainer_cfg: Trainer
         on_batch: progress callback (epoch, batch, batches per epoch).
     """
     rng = np.random.default_rng(seed)
+    threads = torch.get_num_threads()
     with torch.random.fork_rng(devices=[]):  # no global RNG side effects outside this function
         torch.manual_seed(seed)
         if trainer_cfg.threads:
             torch.set_num_threads(trainer_cfg.threads)
-        return _train(data, model_cfg, trainer_cfg, layout, rng, init, on_batch)
+        try:
+            return _train(data, model_cfg, trainer_cfg, layout, rng, init, on_batch)
+        finally:
+            torch.set_num_threads(threads)
 
 
 def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # noqa: ANN001
@@ -115,7 +119,8 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
         e_lead = net.normalise(lead)
         e_nb = net.normalise(nb)
         got = (nb[:, :, 3] > 0.5) & torch.isfinite(nb).all(-1)  # (R, K) received, per row
-    opt = torch.optim.Adam(net.parameters(), lr=tc.lr, betas=(tc.beta1, tc.beta2), eps=tc.eps)
+    # fused: one kernel for all parameters (the per-tensor Adam dominated small-batch steps)
+    opt = torch.optim.Adam(net.parameters(), lr=tc.lr, betas=(tc.beta1, tc.beta2), eps=tc.eps, fused=True)
     result = TrainResult(net=net, train_rows=len(tr_rows), val_rows=len(va_rows))
     best_state = copy.deepcopy(net.state_dict())
     stale = 0

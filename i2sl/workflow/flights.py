@@ -19,7 +19,7 @@ from i2sl.workflow.build import make_controller, world_from_config
 from i2sl.workflow.seeding import derive_rng
 
 
-def flight_table(log: FlightLog, episode_offset: int = 0) -> pa.Table:
+def flight_table(log: FlightLog, iteration: int = 0, episode_offset: int = 0) -> pa.Table:
     """One row per agent per control step actually flown (see data.schema.flight_schema)."""
     t_idx, e_idx = np.nonzero(log.alive)  # (R,) rows of (step, flight), step-major
     order = np.lexsort((t_idx, e_idx))  # flight-major, then step
@@ -33,6 +33,7 @@ def flight_table(log: FlightLog, episode_offset: int = 0) -> pa.Table:
     vel = log.vel[step, flight, agent]
     cmd = log.cmd[step, flight, agent]
     cols = {
+        "iteration": pa.array(np.full(len(step), iteration), pa.int16()),
         "episode": pa.array(flight + episode_offset, pa.int64()),
         "step": pa.array(step, pa.int32()),
         "t": pa.array(log.t[step], pa.float32()),
@@ -88,7 +89,8 @@ def write_flight_outputs(out: Path, log: FlightLog, cfg: I2SLConfig, config_yaml
 
     metrics = summarize(log, cfg.sim.control_dt, cfg.seed)
     (out / "config.yaml").write_text(config_yaml)
-    pq.write_table(flight_table(log), out / "flight.parquet", compression="zstd")
+    it = cfg.iteration.index if log.controller == "learned" else 0
+    pq.write_table(flight_table(log, iteration=it), out / "flight.parquet", compression="zstd")
     if rrd:
         for e in range(log.flights):
             name = "flight.rrd" if log.flights == 1 else f"flight_{e:03d}.rrd"
