@@ -21,7 +21,7 @@ import pyarrow as pa
 from i2sl.control.readings import CHANNELS
 from i2sl.errors import UserError
 
-SCHEMA_VERSION = "1.0"
+SCHEMA_VERSION = "1.1"  # 1.1: flight rows carry their iteration
 
 SAMPLES = "samples"
 FLIGHT = "flight"
@@ -87,8 +87,8 @@ class ColumnDoc(NamedTuple):
 
 COLUMN_DOCS: dict[str, tuple[ColumnDoc, ...]] = {
     SAMPLES: (
-        ColumnDoc(ITERATION, "int16", "-", "DAgger iteration that collected the row (0 = pure expert)"),
-        ColumnDoc(EPISODE, "int64", "-", "episode id, unique within a dataset version"),
+        ColumnDoc(ITERATION, "int16", "-", "DAgger iteration that collected the row (1 = pure expert)"),
+        ColumnDoc(EPISODE, "int64", "-", "episode id within its iteration; (iteration, episode) is unique in a version"),
         ColumnDoc(STEP, "int32", "-", "control step within the episode (10 Hz)"),
         ColumnDoc(T, "float32", "s", "time since the end of take-off"),
         ColumnDoc(AGENT, "int16", "-", "follower id, 1..F (0 is the leader)"),
@@ -107,7 +107,8 @@ COLUMN_DOCS: dict[str, tuple[ColumnDoc, ...]] = {
         ColumnDoc(BETA, "float32", "-", "DAgger mixing probability of the expert at this iteration"),
     ),
     FLIGHT: (
-        ColumnDoc(EPISODE, "int64", "-", "episode id, unique within a dataset version"),
+        ColumnDoc(ITERATION, "int16", "-", "DAgger iteration that flew the row (0 = a flight outside the loop, e.g. the oracle)"),
+        ColumnDoc(EPISODE, "int64", "-", "episode id within its iteration; (iteration, episode) is unique in a version"),
         ColumnDoc(STEP, "int32", "-", "control step within the episode (10 Hz)"),
         ColumnDoc(T, "float32", "s", "time since the end of take-off"),
         ColumnDoc(AGENT, "int16", "-", "agent id, 0 = leader, 1..F followers"),
@@ -186,7 +187,8 @@ def samples_schema(followers: int) -> pa.Schema:
 def flight_schema() -> pa.Schema:
     """The ``flight`` schema (one row per agent per control step)."""
     return pa.schema(
-        [(EPISODE, pa.int64()), (STEP, pa.int32()), (T, _F32), (AGENT, pa.int16()), (ROLE, pa.string())]
+        [(ITERATION, pa.int16()), (EPISODE, pa.int64()), (STEP, pa.int32()), (T, _F32), (AGENT, pa.int16()),
+         (ROLE, pa.string())]
         + [(c, _F32) for c in _FLIGHT_FLOATS]
         + [(CONTROLLER, pa.string())],
         metadata=_metadata(FLIGHT),
@@ -300,6 +302,7 @@ def samples_batch(
 
 def flight_batch(
     *,
+    iteration: object,
     episode: object,
     step: object,
     t: object,
@@ -313,7 +316,7 @@ def flight_batch(
     """R ``flight`` rows from numpy arrays (row r = one agent at one step).
 
     Args:
-        episode, step, t, agent: (R,) or scalars (broadcast); t in [s], agent 0 = leader.
+        iteration, episode, step, t, agent: (R,) or scalars (broadcast); t in [s], agent 0 = leader.
         pos: (R, 3) true positions [m].
         vel: (R, 3) true velocities [m/s].
         cmd: (R, 3) velocity setpoints [m/s].
@@ -345,6 +348,7 @@ def flight_batch(
             raise ValueError(f"{name}: shape {a.shape}, expected ({rows}, 3)")
         vecs += [pa.array(np.ascontiguousarray(a[:, k])) for k in range(VEC)]
     columns = [
+        _column(ITERATION, iteration, rows, np.int16),
         _column(EPISODE, episode, rows, np.int64),
         _column(STEP, step, rows, np.int32),
         _column(T, t, rows, np.float32),
