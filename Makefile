@@ -31,6 +31,12 @@ lint: $(STAMP)
 	$(BIN)/ruff check i2sl tests
 	$(BIN)/lint-imports
 
+# Throughput table (bench/results.md + .json); peers need the extra: pip install -e '.[bench]'.
+# `make bench BENCH=--quick` is a smoke run.
+BENCH ?=
+bench: $(STAMP)
+	$(I2SL) bench $(BENCH)
+
 zigzag: $(STAMP)
 	$(I2SL) zigzag out=runs/zigzag-oracle
 

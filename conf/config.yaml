@@ -12,4 +12,5 @@ defaults:
   - beta: exponential
   - model: set
   - trainer: default
+  - scale: small
   - _self_

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import sys
 import traceback
 from collections.abc import Callable
@@ -43,8 +44,10 @@ def guarded(fn: Callable[[], Any]) -> Any:
         if STATE["debug"]:
             traceback.print_exc()
         fail(str(exc))
-    except KeyboardInterrupt:
-        err_console.print("interrupted: stopped cleanly; no partial output was kept")
+    except KeyboardInterrupt as exc:
+        notes = "".join(f"; {n}" for n in getattr(exc, "__notes__", ()))  # e.g. how to resume
+        err_console.print(f"interrupted: stopped cleanly; no partial output was kept{notes}",
+                          highlight=False, soft_wrap=True)
         raise typer.Exit(130) from None
     except typer.Exit:
         raise
@@ -69,11 +72,25 @@ def run_command(command: str, overrides: list[str] | None, body: Callable[[I2SLC
     def go() -> dict | None:
         cfg, raw = load_config(overrides, defaults)
         config_yaml = to_yaml(raw)
-        with start_run(Path(cfg.paths.runs), command, config=_plain(raw), overrides=overrides,
-                       seed=cfg.seed, argv=sys.argv) as run:
-            return body(cfg, config_yaml, run)
+        runs = Path(cfg.paths.runs)
+        fresh = not runs.exists()
+        try:
+            with start_run(runs, command, config=_plain(raw), overrides=overrides,
+                           seed=cfg.seed, argv=sys.argv) as run:
+                return body(cfg, config_yaml, run)
+        except UserError:
+            if fresh:  # the ledger already removed its record; leave no empty ledger dir either
+                _remove_empty_dirs(runs)
+            raise
 
     return guarded(go)
+
+
+def _remove_empty_dirs(path: Path) -> None:
+    """Remove ``path`` and its subdirectories if they hold no file."""
+    if not path.is_dir() or any(p.is_file() or p.is_symlink() for p in path.rglob("*")):
+        return
+    shutil.rmtree(path, ignore_errors=True)
 
 
 def _plain(raw: Any) -> dict:

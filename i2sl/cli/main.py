@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
-from pathlib import Path
+import os
+
+# Two cores shared by numpy and torch: one intra-op thread each is faster and far steadier than
+# torch's default (measured: 2 threads collapse 10-25x when the other core is busy). Override
+# with OMP_NUM_THREADS (or trainer.threads for training).
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+from pathlib import Path  # noqa: E402
 from typing import Annotated
 
-import typer
+import typer  # noqa: E402
 
 from i2sl.cli.common import (
     STATE,
@@ -53,7 +60,9 @@ def zigzag(overrides: Overrides = None) -> None:
 
 
 @app.command()
-def collect(overrides: Overrides = None) -> None:
+def collect(overrides: Overrides = None,
+            resume: Annotated[bool, typer.Option("--resume", help="continue an interrupted collection from its finished shards")] = False,
+            assemble: Annotated[bool, typer.Option("--assemble", help="fly nothing: commit the shards cluster jobs finished")] = False) -> None:
     """Collect iteration i's episodes under pi_i (DAgger) into a new dataset version."""
     from i2sl.workflow.collect import check_collect_inputs, run_collect
 
@@ -63,9 +72,12 @@ def collect(overrides: Overrides = None) -> None:
         with progress_bar(f"collect iteration {cfg.iteration.index}", cfg.iteration.episodes) as bar:
             task = bar.add_task("episodes", total=cfg.iteration.episodes)
             r = run_collect(cfg, run.record["config"], final, revision(),
-                            on_progress=lambda n: bar.update(task, completed=n))
+                            on_progress=lambda n: bar.update(task, completed=n), resume=resume, assemble_only=assemble)
         run.add_output("dataset", r["path"])
         run.log_metrics(r)
+        if r["resumed_shards"]:
+            verb = "assembled" if assemble else "resumed"
+            console.print(f"{verb}: {r['resumed_shards']} of {r['shards']} shards were already finished")
         console.print(f"collected {r['episodes']} episodes ({r['flight_hours']:.2f} h of flight), {r['samples']} samples, "
                       f"beta {r['beta']:.3f}, learner executed {r['executed_share']['learner']:.1%}")
         console.print(f"output: {r['path']}")
@@ -112,32 +124,44 @@ def train(overrides: Overrides = None,
     if not multirun:
         run_command("train", overrides, body)
         return
+    import time
+
     from i2sl.workflow.sweep import run_sweep
 
-    guarded(lambda: run_sweep(list(overrides or []), lambda ov: run_command("train", ov, body)))
+    sweep_dir = Path("runs") / f"sweep-{time.strftime('%Y%m%d-%H%M%S')}"
+    ev_defaults = ["evaluate.controllers=[learned,oracle]", "evaluate.rrd=false", "evaluate.figures=false"]
+
+    def go() -> None:
+        table = run_sweep(list(overrides or []), sweep_dir, lambda ov: run_command("train", ov, body),
+                          lambda ov: run_command("evaluate", ov, _evaluate_body, defaults=ev_defaults))
+        show_table(table, title=f"sweep ({len(table)} runs)")
+        console.print(f"output: {sweep_dir / 'sweep.csv'}")
+
+    guarded(go)
+
+
+def _evaluate_body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
+    from i2sl.workflow.artifacts import atomic_dir
+    from i2sl.workflow.evaluate import run_evaluate
+
+    final = out_dir(cfg, run)
+    ev = cfg.evaluate
+    cells = len(ev.experiments) * len(ev.spawns) * len(ev.controllers)
+    with atomic_dir(final) as tmp, progress_bar(f"evaluate iteration {cfg.iteration.index}", cells) as bar:
+        task = bar.add_task("cells", total=cells)
+        r = run_evaluate(cfg, config_yaml, tmp, on_progress=lambda _: bar.advance(task))
+    run.add_output("evaluation", final)
+    run.log_metrics({"learned_meets_bar_all_cells": r["learned_meets_bar_all_cells"], "flights": r["flights"]})
+    run.set("cells", r["cells"])
+    console.print((final / "summary.md").read_text(), markup=False, highlight=False)
+    console.print(f"output: {final}")
+    return r
 
 
 @app.command()
 def evaluate(overrides: Overrides = None) -> None:
     """Fly K seeded zigzag/square flights from both spawns: learned vs oracle vs sensor baseline."""
-    from i2sl.workflow.artifacts import atomic_dir
-    from i2sl.workflow.evaluate import markdown_table, run_evaluate, summarize  # noqa: F401
-
-    def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
-        final = out_dir(cfg, run)
-        ev = cfg.evaluate
-        cells = len(ev.experiments) * len(ev.spawns) * len(ev.controllers)
-        with atomic_dir(final) as tmp, progress_bar(f"evaluate iteration {cfg.iteration.index}", cells) as bar:
-            task = bar.add_task("cells", total=cells)
-            r = run_evaluate(cfg, config_yaml, tmp, on_progress=lambda _: bar.advance(task))
-        run.add_output("evaluation", final)
-        run.log_metrics({"learned_meets_bar_all_cells": r["learned_meets_bar_all_cells"], "flights": r["flights"]})
-        run.set("cells", r["cells"])
-        console.print((final / "summary.md").read_text(), markup=False, highlight=False)
-        console.print(f"output: {final}")
-        return r
-
-    run_command("evaluate", overrides, body)
+    run_command("evaluate", overrides, _evaluate_body)
 
 
 @app.command()
@@ -225,6 +249,21 @@ def runs_compare(ctx: typer.Context, a: str, b: str) -> None:
         d = Path(ctx.obj or "runs")
         ra, rb = load_run(d, a), load_run(d, b)
         show_table(compare_runs(ra, rb), title=f"{ra['id']} vs {rb['id']}")
+
+    guarded(go)
+
+
+@app.command()
+def bench(quick: Annotated[bool, typer.Option("--quick", help="tiny sizes: a smoke run, numbers mean nothing")] = False,
+          out: Annotated[Path, typer.Option(help="directory of results.md and results.json")] = Path("bench")) -> None:
+    """Benchmark world, collection loop, inference and training, with VMAS and RotorPy: one table."""
+    from i2sl.bench.report import table
+    from i2sl.bench.suite import run_bench
+
+    def go() -> None:
+        res = run_bench(out, quick=quick, log=lambda m: console.print(f"bench: {m}", style="dim"))
+        console.print(table(res), markup=False, highlight=False)
+        console.print(f"output: {out / 'results.md'}, {out / 'results.json'}")
 
     guarded(go)
 

@@ -7,9 +7,13 @@ override parser, since compose has no ``--multirun``.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
+import math
 import os
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from hydra import compose, initialize_config_dir
 from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -18,9 +22,11 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from i2sl.config.schema import I2SLConfig, register
-from i2sl.errors import ConfigError
+from i2sl.errors import ConfigError, check
 
 CONF_DIR = Path(os.environ.get("I2SL_CONF", Path(__file__).resolve().parents[2] / "conf"))
+# the only keys where inf means something ("no neighbourhood limit"); NaN is never accepted
+INFINITE_OK = frozenset({"flocking.r_max_m"})
 GROUPS = ("sim", "swarm", "sensor", "flocking", "leader", "experiment", "iteration", "beta", "model", "trainer")
 
 
@@ -76,6 +82,7 @@ def compose_raw(overrides: list[str], config_name: str = "config") -> DictConfig
 def to_config(cfg: DictConfig) -> I2SLConfig:
     """Instantiate the dataclasses (their ``__post_init__`` checks every range)."""
     try:
+        check_finite(OmegaConf.to_container(cfg, resolve=True))
         obj = OmegaConf.to_object(cfg)
     except ConfigError:
         raise
@@ -85,7 +92,36 @@ def to_config(cfg: DictConfig) -> I2SLConfig:
             raise cause from None
         raise ConfigError(_one_line(exc)) from None
     assert isinstance(obj, I2SLConfig)
+    check(obj.seed >= 0, "seed", obj.seed, "must be >= 0")  # numpy's SeedSequence needs it
     return obj
+
+
+def _leaves(obj: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
+    """``(dotted key, value)`` of every scalar in a config tree (list items as ``key[i]``)."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        obj = {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            yield from _leaves(v, f"{prefix}{k}.")
+    elif isinstance(obj, list | tuple):
+        for i, v in enumerate(obj):
+            yield from _leaves(v, f"{prefix[:-1]}[{i}].")
+    else:
+        yield prefix[:-1], obj
+
+
+def check_finite(tree: Any) -> None:
+    """Refuse NaN and inf anywhere in a config tree (nested dicts, lists or dataclasses).
+
+    Runs before the module configs' own range checks: NaN and inf pass many of those
+    comparisons (``inf > 0``) or trip a cross-field check that names another key.
+
+    Raises:
+        ConfigError: naming the first offending ``key=value``.
+    """
+    for key, value in _leaves(tree):
+        if isinstance(value, float) and not math.isfinite(value):
+            check(key in INFINITE_OK and value > 0, key, value, "must be a finite number")
 
 
 def load_config(overrides: list[str], defaults: list[str] | None = None) -> tuple[I2SLConfig, DictConfig]:

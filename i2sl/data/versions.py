@@ -9,6 +9,8 @@ or a kill at any moment leaves either a complete version or nothing visible (see
 Parquet files are written with fixed settings (zstd level 3, format 2.6, page checksums, arrow
 schema stored, no timestamps), so identical rows written in identical chunks give byte-identical
 files and hence the same content hash (for the same pyarrow version: its name is in the footer).
+Part files written elsewhere with the same settings (collection shards, :mod:`i2sl.data.parts`)
+are adopted into a version by :meth:`VersionWriter.adopt`: hard-linked, never re-encoded.
 """
 
 from __future__ import annotations
@@ -24,16 +26,13 @@ from pathlib import Path
 from types import TracebackType
 
 import pyarrow as pa
-import pyarrow.parquet as pq
 
 from i2sl.data.manifest import (
     TMP_PREFIX,
     WRITER_INFO,
     check_name,
-    check_table,
     content_hash,
     dataset_lock,
-    file_sha256,
     fsync_dir,
     jsonable,
     load_manifest,
@@ -42,41 +41,17 @@ from i2sl.data.manifest import (
     version_dirs,
     write_manifest,
 )
+from i2sl.data.parts import PARQUET_OPTIONS, PartWriter
 from i2sl.data.reading import DatasetVersion, list_versions, open_version, verify
-from i2sl.data.schema import (
-    FLIGHT,
-    SAMPLES,
-    SCHEMA_VERSION,
-    flight_schema,
-    followers_of,
-    samples_schema,
-)
+from i2sl.data.schema import SCHEMA_VERSION
 from i2sl.errors import UserError
 
 __all__ = ["VersionWriter", "aggregate", "clean_temp", "DatasetVersion", "open_version", "verify",
            "list_versions", "PARQUET_OPTIONS"]
 
-# Fixed writer settings: part of what makes the bytes (and so the content hash) reproducible.
-PARQUET_OPTIONS: dict[str, object] = dict(
-    compression="zstd",
-    compression_level=3,
-    version="2.6",
-    data_page_version="1.0",
-    use_dictionary=True,
-    write_statistics=True,
-    write_page_checksum=True,  # lets readers catch a flipped byte in a data page
-    store_schema=True,  # keeps fixed_size_list and dictionary types on read
-)
-
 
 def _now() -> str:
     return datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z")
-
-
-def _schema_summary(schema: pa.Schema) -> dict:
-    """What the manifest records of a table's schema (compared when aggregating)."""
-    meta = {k.decode(): v.decode() for k, v in (schema.metadata or {}).items()}
-    return {"columns": [f"{f.name}: {f.type}" for f in schema], "metadata": meta}
 
 
 class _Staging:
@@ -108,70 +83,6 @@ class _Staging:
 
     def discard(self) -> None:
         shutil.rmtree(self.path, ignore_errors=True)
-
-
-class _TableSink:
-    """The part files of one table: a ParquetWriter that rolls at ``rows_per_file`` rows."""
-
-    def __init__(self, staging: Path, table: str, schema: pa.Schema, rows_per_file: int) -> None:
-        self.table, self.schema, self.rows_per_file = table, schema, rows_per_file
-        self.dir = staging / table
-        self.dir.mkdir()
-        self.files: list[dict] = []
-        self._writer: pq.ParquetWriter | None = None
-        self._path: Path | None = None
-        self._rows = 0
-
-    def write(self, data: pa.RecordBatch | pa.Table) -> None:
-        if not data.schema.equals(self.schema, check_metadata=True):
-            raise ValueError(f"table {self.table}: batch schema differs from the table's schema\n"
-                             f"got: {data.schema}\nexpected: {self.schema}")
-        if data.num_rows == 0:
-            return  # no empty part files
-        if self._writer is None:
-            self._path = self.dir / f"part-{len(self.files):05d}.parquet"
-            self._writer = pq.ParquetWriter(self._path, self.schema, **PARQUET_OPTIONS)
-            self._rows = 0
-        if isinstance(data, pa.Table):
-            self._writer.write_table(data)
-        else:
-            self._writer.write_batch(data)
-        self._rows += data.num_rows
-        if self._rows >= self.rows_per_file:
-            self.close()
-
-    def close(self) -> None:
-        """Finish the open part file (hash it now, while it is still in the page cache)."""
-        if self._writer is None:
-            return
-        self._writer.close()
-        self._writer = None
-        assert self._path is not None
-        self.files.append({
-            "path": f"{self.table}/{self._path.name}",
-            "rows": self._rows,
-            "bytes": self._path.stat().st_size,
-            "sha256": file_sha256(self._path, fsync=True),
-            "origin": None,
-        })
-
-    def abort(self) -> None:
-        if self._writer is not None:
-            try:
-                self._writer.close()
-            except Exception:  # noqa: BLE001 - the directory is removed anyway
-                pass
-            self._writer = None
-
-
-def _expected_schema(table: str, schema: pa.Schema) -> pa.Schema | None:
-    """The schema i2sl.data.schema declares for a known table (None for other tables)."""
-    if table == SAMPLES:
-        try:
-            return samples_schema(followers_of(schema))
-        except ValueError as e:
-            raise ValueError(f"table samples: {e}; build batches with samples_batch") from None
-    return flight_schema() if table == FLIGHT else None
 
 
 class VersionWriter:
@@ -209,7 +120,7 @@ class VersionWriter:
                                "parents": list(parents), "extra": extra or {}})
         self._rows_per_file = rows_per_file
         self._staging: _Staging | None = None
-        self._sinks: dict[str, _TableSink] = {}
+        self._parts: PartWriter | None = None
         self._done = False
         self.version: str | None = None  # set by commit
 
@@ -229,12 +140,14 @@ class VersionWriter:
         elif not self._done:
             self.commit()
 
-    def _ensure_open(self) -> _Staging:
+    def _ensure_open(self) -> PartWriter:
         if self._done:
             raise RuntimeError("VersionWriter already committed or aborted")
         if self._staging is None:
             self._staging = _Staging(self._dataset_dir)
-        return self._staging
+            self._parts = PartWriter(self._staging.path, self._rows_per_file)
+        assert self._parts is not None
+        return self._parts
 
     def write(self, table: str, batch: pa.RecordBatch | pa.Table) -> None:
         """Append rows to ``table`` (written to disk before this returns).
@@ -243,28 +156,37 @@ class VersionWriter:
             table: table name, e.g. ``"samples"``; known tables must match their declared schema.
             batch: rows; every batch of a table must have the same schema.
         """
-        staging = self._ensure_open()
-        sink = self._sinks.get(check_table(table))
-        if sink is None:
-            expected = _expected_schema(table, batch.schema)
-            if expected is not None and not batch.schema.equals(expected, check_metadata=True):
-                raise ValueError(f"table {table}: batch schema is not the declared one\n"
-                                 f"got: {batch.schema}\nexpected: {expected}")
-            sink = self._sinks[table] = _TableSink(staging.path, table, batch.schema,
-                                                   self._rows_per_file)
-        sink.write(batch)
+        self._ensure_open().write(table, batch)
+
+    def adopt(self, table: str, path: str | Path, *, sha256: str | None = None) -> dict:
+        """Add an already-written parquet file as the next part of ``table``, without re-writing it.
+
+        The file is hard-linked into the staged version (copied only across file systems), its
+        footer checked against the table's (declared) schema, and its rows, bytes and sha256
+        recorded. Parts keep the order of :meth:`write` and :meth:`adopt` calls, so adopting the
+        same files in the same order gives the same content hash. The source file is left in place
+        (remove it after :meth:`commit`), so a kill before the commit loses nothing.
+
+        Args:
+            table: table name, e.g. ``"samples"``.
+            path: a finished parquet file, e.g. a collection shard's part.
+            sha256: its expected sha256; a mismatch is refused (a damaged file never enters).
+
+        Returns:
+            the file's manifest entry.
+
+        Raises:
+            UserError: the file is unreadable, has another schema or does not match ``sha256``.
+        """
+        return self._ensure_open().adopt(table, Path(path), sha256=sha256)
 
     def commit(self) -> str:
         """Close all files, write the manifest and make the version visible; its id."""
-        staging = self._ensure_open()
+        parts = self._ensure_open()
+        assert self._staging is not None
+        staging = self._staging
         try:
-            tables = {}
-            for table, sink in self._sinks.items():
-                sink.close()
-                if sink.files:
-                    tables[table] = {"rows": sum(f["rows"] for f in sink.files),
-                                     "bytes": sum(f["bytes"] for f in sink.files),
-                                     "schema": _schema_summary(sink.schema), "files": sink.files}
+            tables = parts.close()
             files = [(e["path"], e["sha256"]) for info in tables.values() for e in info["files"]]
             self.version = staging.publish({**self._meta, "tables": tables}, files)
         except BaseException:
@@ -275,8 +197,8 @@ class VersionWriter:
 
     def abort(self) -> None:
         """Throw away everything written so far (no version appears)."""
-        for sink in self._sinks.values():
-            sink.abort()
+        if self._parts is not None:
+            self._parts.abort()
         if self._staging is not None:
             self._staging.discard()
         self._done = True
@@ -372,13 +294,14 @@ def clean_temp(root: str | Path, name: str | None = None) -> list[Path]:
     removed = []
     for d in dataset_dirs:
         for tmp in d.glob(f"{TMP_PREFIX}*") if d.is_dir() else ():
-            if _writer_gone(tmp):
+            if writer_gone(tmp):
                 shutil.rmtree(tmp, ignore_errors=True)
                 removed.append(tmp)
     return removed
 
 
-def _writer_gone(tmp: Path) -> bool:
+def writer_gone(tmp: Path) -> bool:
+    """Whether the writer of a temp dir (pid and host in its ``_writer.json``) is gone."""
     try:
         info = json.loads((tmp / WRITER_INFO).read_text())
     except (OSError, ValueError):

@@ -84,7 +84,9 @@ def read_header(path: Path) -> dict:
     if header.get("format") != CHECKPOINT_FORMAT:
         raise UserError(f"{path}: not an i2sl checkpoint (format {header.get('format')!r})")
     try:
-        return {k: json.loads(header[k]) for k in ("model", "layout", "meta")}
+        out = {k: json.loads(header[k]) for k in ("model", "layout", "meta")}
+        out["tensor_sha256"] = header.get("tensor_sha256")
+        return out
     except (KeyError, json.JSONDecodeError):
         raise UserError(f"{path}: checkpoint metadata is damaged") from None
 
@@ -107,6 +109,8 @@ def load_checkpoint(path: Path) -> tuple[I2SLNet, ModelConfig, dict]:
     for k, v in tensors.items():
         if v.shape != expected[k].shape:
             raise UserError(f"{path}: tensor {k} has shape {tuple(v.shape)}, expected {tuple(expected[k].shape)}")
+    if tensor_hash(tensors) != head.get("tensor_sha256"):
+        raise UserError(f"{path}: weights do not match the checkpoint's recorded hash (file changed or damaged)")
     net.load_state_dict(tensors, strict=True)
     net.eval()
     return net, model_cfg, head["meta"]

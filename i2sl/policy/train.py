@@ -45,7 +45,8 @@ class TrainResult:
 
     net: I2SLNet
     epochs: list[dict] = field(default_factory=list)  # per epoch: train/val losses
-    best_epoch: int = 0
+    best_epoch: int = 0  # best epoch of F2 (the harder head)
+    best_epoch_f1: int = 0
     val_loss: float = float("inf")  # best validation loss (F1 + F2 MSE) [(m/s)^2]
     val_mse_migration: float = float("inf")
     val_mse_reynolds: float = float("inf")
@@ -122,8 +123,11 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
     # fused: one kernel for all parameters (the per-tensor Adam dominated small-batch steps)
     opt = torch.optim.Adam(net.parameters(), lr=tc.lr, betas=(tc.beta1, tc.beta2), eps=tc.eps, fused=True)
     result = TrainResult(net=net, train_rows=len(tr_rows), val_rows=len(va_rows))
-    best_state = copy.deepcopy(net.state_dict())
-    stale = 0
+    # F1 and F2 are separate networks (paper §3.4): each ends with the weights of its own best epoch;
+    # training stops when neither has improved for `patience` epochs
+    best = {"f1": (float("inf"), copy.deepcopy(net.f1.state_dict()), 0),
+            "f2": (float("inf"), copy.deepcopy(net.f2.state_dict()), 0)}
+    stale = {"f1": 0, "f2": 0}
     var_r = float(y_r[va_rows].var(dim=0).sum()) if len(va_rows) else 1.0
     tr_t = torch.from_numpy(tr_rows)
     for epoch in range(tc.max_epochs):
@@ -144,21 +148,24 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
             if on_batch is not None and b % 256 == 0:
                 on_batch(epoch, b, batches)
         mse_m, mse_r = evaluate_mse(net, e_lead, e_nb, got, widx, y_m, y_r, va_rows if len(va_rows) else tr_rows)
-        vloss = mse_m + mse_r
-        result.epochs.append({"epoch": epoch + 1, "val_loss": vloss, "val_mse_migration": mse_m,
+        result.epochs.append({"epoch": epoch + 1, "val_loss": mse_m + mse_r, "val_mse_migration": mse_m,
                               "val_mse_reynolds": mse_r})
-        if vloss < result.val_loss - 1e-7:
-            result.val_loss, result.best_epoch = vloss, epoch + 1
-            result.val_mse_migration, result.val_mse_reynolds = mse_m, mse_r
-            result.val_nmse_reynolds = mse_r / max(var_r, 1e-12)
-            best_state = copy.deepcopy(net.state_dict())
-            stale = 0
-        else:
-            stale += 1
-            if stale >= tc.patience:
-                break
-    net.load_state_dict(best_state)
+        for head, mse, module in (("f1", mse_m, net.f1), ("f2", mse_r, net.f2)):
+            if mse < best[head][0] - 1e-9:
+                best[head] = (mse, copy.deepcopy(module.state_dict()), epoch + 1)
+                stale[head] = 0
+            else:
+                stale[head] += 1
+        if min(stale.values()) >= tc.patience:
+            break
+    net.f1.load_state_dict(best["f1"][1])
+    net.f2.load_state_dict(best["f2"][1])
     net.eval()
+    result.val_mse_migration, result.val_mse_reynolds = best["f1"][0], best["f2"][0]
+    result.val_loss = result.val_mse_migration + result.val_mse_reynolds
+    result.val_nmse_reynolds = result.val_mse_reynolds / max(var_r, 1e-12)
+    result.best_epoch = best["f2"][2]
+    result.best_epoch_f1 = best["f1"][2]
     return result
 
 

@@ -2,17 +2,22 @@
 
 Each chunk holds, for ``chunk_steps`` control steps of every live world, one sample row per
 follower (its own readings, the expert's labels, what was executed) and one flight row per agent.
-Nothing accumulates beyond a chunk, so collection memory does not grow with the data budget.
+Nothing accumulates beyond a chunk, so collection memory does not grow with the data budget. A
+chunk is handed over on a writer thread while the next one is simulated (parquet encoding
+releases the GIL), so writing and simulating share the machine's cores.
 """
 
 from __future__ import annotations
 
+import queue
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from i2sl.control.readings import neighbour_index
+from i2sl.errors import UserError
 from i2sl.flocking.reynolds import flocking_command
 from i2sl.rollout.flight import FollowerPolicy, StepRecord, run_flights
 from i2sl.rollout.world import World
@@ -34,8 +39,27 @@ class Chunk:
     flight: dict[str, np.ndarray]
 
 
+def _columns(rows: int, frows: int, f: int,
+             episode_dtype: np.dtype) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Empty sample (rows) and flight (frows) columns of one chunk, in the dtypes rows are built in."""
+    samples = {"episode": np.empty(rows, episode_dtype), "step": np.empty(rows, np.int32),
+               "t": np.empty(rows, np.float32), "agent": np.empty(rows, np.int16),
+               "leader_obs": np.empty((rows, 4), np.float32), "neighbor_obs": np.empty((rows, (f - 1) * 4), np.float32),
+               "label_migration": np.empty((rows, 3)), "label_reynolds": np.empty((rows, 3)),
+               "label_command": np.empty((rows, 3)), "action": np.empty((rows, 3)),
+               "executed_by": np.empty(rows, np.int8)}
+    flight = {"episode": np.empty(frows, episode_dtype), "step": np.empty(frows, np.int32),
+              "t": np.empty(frows, np.float32), "agent": np.empty(frows, np.int16),
+              "pos": np.empty((frows, 3)), "vel": np.empty((frows, 3)), "cmd": np.empty((frows, 3))}
+    return samples, flight
+
+
 class _ChunkSink:
-    """Turns step records into row columns and hands them out every ``chunk_steps`` steps."""
+    """Turns step records into row columns and hands them out every ``chunk_steps`` steps.
+
+    Rows go straight into the chunk's preallocated columns (no per-step lists, no concatenation);
+    a fresh set of columns is allocated per chunk, since the previous one may still be written.
+    """
 
     def __init__(self, world: World, episode_ids: np.ndarray, chunk_steps: int,
                  on_chunk: Callable[[Chunk], None], keep: int) -> None:
@@ -44,9 +68,15 @@ class _ChunkSink:
         self.chunk_steps = chunk_steps
         self.on_chunk = on_chunk
         f = world.swarm.followers
-        self.nb_idx = neighbour_index(f)  # (F, F-1)
-        self.rows: list[dict[str, np.ndarray]] = []
-        self.frows: list[dict[str, np.ndarray]] = []
+        n = f + 1
+        # follower i's readings of the other followers (ascending id) as flat columns of its (F, N) block
+        self.nb_flat = (np.arange(f)[:, None] * n + neighbour_index(f)).reshape(-1)  # (F (F-1),)
+        self.agents = np.arange(1, f + 1, dtype=np.int16)
+        self.flight_agents = np.arange(n, dtype=np.int16)
+        self.samples: dict[str, np.ndarray] | None = None
+        self.flight: dict[str, np.ndarray] | None = None
+        self.steps = 0  # steps with live rows in the current chunk
+        self.rows = self.frows = 0  # rows filled in the current chunk
         self.keep = keep  # the first `keep` worlds are also kept whole (for recordings)
         self.kept: list[StepRecord] = []
 
@@ -60,50 +90,105 @@ class _ChunkSink:
         live = np.flatnonzero(rec.alive)  # (L,)
         if live.size == 0:
             return
+        e = rec.alive.size
         f = self.world.swarm.followers
-        lab = flocking_command(self.world.flocking, rec.pos[live])  # labels of every visited state
-        r = rec.readings[live]  # (L, F, N, 4)
-        nb = np.take_along_axis(r, np.broadcast_to(self.nb_idx[None, :, :, None], (live.size, f, f - 1, 4)), axis=2)
-        ep = np.repeat(self.episode_ids[live], f)
-        self.rows.append({
-            "episode": ep,
-            "step": np.full(ep.shape, rec.k, dtype=np.int32),
-            "t": np.full(ep.shape, rec.t, dtype=np.float32),
-            "agent": np.tile(np.arange(1, f + 1, dtype=np.int16), live.size),
-            "leader_obs": r[:, :, 0, :].reshape(-1, 4),
-            "neighbor_obs": nb.reshape(-1, (f - 1) * 4),
-            "label_migration": lab.migration.reshape(-1, 3),
-            "label_reynolds": lab.reynolds.reshape(-1, 3),
-            "label_command": lab.command.reshape(-1, 3),
-            "action": rec.cmd[live, 1:].reshape(-1, 3),
-            "executed_by": rec.executed_by[live].reshape(-1),
-        })
         n = f + 1
-        fep = np.repeat(self.episode_ids[live], n)
-        self.frows.append({
-            "episode": fep,
-            "step": np.full(fep.shape, rec.k, dtype=np.int32),
-            "t": np.full(fep.shape, rec.t, dtype=np.float32),
-            "agent": np.tile(np.arange(n, dtype=np.int16), live.size),
-            "pos": rec.pos[live].reshape(-1, 3),
-            "vel": rec.vel[live].reshape(-1, 3),
-            "cmd": rec.cmd[live].reshape(-1, 3),
-        })
-        if len(self.rows) >= self.chunk_steps:
+        if rec.readings.shape[2] != n:
+            raise UserError(f"flocking.max_neighbours={self.world.flocking.max_neighbours}: collection stores every "
+                            "follower's readings of every agent; set flocking.max_neighbours=0 to collect")
+        if self.samples is None:
+            self.samples, self.flight = _columns(self.chunk_steps * e * f, self.chunk_steps * e * n, f,
+                                                 self.episode_ids.dtype)
+        assert self.flight is not None
+        every = live.size == e
+        sel = slice(None) if every else live
+        lab = flocking_command(self.world.flocking, rec.pos)  # labels of every visited state (the expert's call)
+        r = rec.readings.reshape(e, f * n, 4)
+        s, a, b = self.samples, self.rows, self.rows + live.size * f
+        s["episode"][a:b] = np.repeat(self.episode_ids[sel], f)
+        s["step"][a:b] = rec.k
+        s["t"][a:b] = rec.t
+        s["agent"][a:b].reshape(live.size, f)[:] = self.agents
+        s["leader_obs"][a:b].reshape(live.size, f, 4)[:] = rec.readings[sel, :, 0, :]
+        s["neighbor_obs"][a:b].reshape(live.size, -1, 4)[:] = np.take(r, self.nb_flat, axis=1) if every \
+            else r[live[:, None], self.nb_flat[None, :]]
+        s["label_migration"][a:b].reshape(live.size, f, 3)[:] = lab.migration[sel]
+        s["label_reynolds"][a:b].reshape(live.size, f, 3)[:] = lab.reynolds[sel]
+        s["label_command"][a:b].reshape(live.size, f, 3)[:] = lab.command[sel]
+        s["action"][a:b].reshape(live.size, f, 3)[:] = rec.cmd[sel, 1:]
+        s["executed_by"][a:b].reshape(live.size, f)[:] = rec.executed_by[sel]
+        fl, a, b = self.flight, self.frows, self.frows + live.size * n
+        fl["episode"][a:b] = np.repeat(self.episode_ids[sel], n)
+        fl["step"][a:b] = rec.k
+        fl["t"][a:b] = rec.t
+        fl["agent"][a:b].reshape(live.size, n)[:] = self.flight_agents
+        fl["pos"][a:b].reshape(live.size, n, 3)[:] = rec.pos[sel]
+        fl["vel"][a:b].reshape(live.size, n, 3)[:] = rec.vel[sel]
+        fl["cmd"][a:b].reshape(live.size, n, 3)[:] = rec.cmd[sel]
+        self.rows += live.size * f
+        self.frows += live.size * n
+        self.steps += 1
+        if self.steps >= self.chunk_steps:
             self.flush()
 
     def flush(self) -> None:
-        if not self.rows:
+        if not self.steps:
             return
-        cat = {k: np.concatenate([r[k] for r in self.rows]) for k in self.rows[0]}
-        fcat = {k: np.concatenate([r[k] for r in self.frows]) for k in self.frows[0]}
-        self.rows, self.frows = [], []
-        self.on_chunk(Chunk(samples=cat, flight=fcat))
+        assert self.samples is not None and self.flight is not None
+        chunk = Chunk(samples={k: v[:self.rows] for k, v in self.samples.items()},
+                      flight={k: v[:self.frows] for k, v in self.flight.items()})
+        self.samples = self.flight = None
+        self.steps = self.rows = self.frows = 0
+        self.on_chunk(chunk)
+
+
+class _Writer:
+    """Hands chunks to ``on_chunk`` in order on one background thread, at most ``depth`` waiting.
+
+    Encoding and compressing parquet releases the GIL, so it overlaps the simulation on a second
+    core. An error in ``on_chunk`` stops the collection at the next chunk and is raised there.
+    """
+
+    def __init__(self, on_chunk: Callable[[Chunk], None], depth: int = 1) -> None:
+        self.on_chunk = on_chunk
+        self.queue: queue.Queue[Chunk | None] = queue.Queue(maxsize=depth)
+        self.error: BaseException | None = None
+        self.cancel = False
+        self.thread = threading.Thread(target=self._run, name="i2sl-chunk-writer", daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while True:
+            chunk = self.queue.get()
+            if chunk is None:
+                return
+            if self.error is None and not self.cancel:
+                try:
+                    self.on_chunk(chunk)
+                except BaseException as exc:  # noqa: BLE001 - handed to the simulating thread
+                    self.error = exc
+
+    def _raise(self) -> None:
+        if self.error is not None:
+            raise self.error
+
+    def submit(self, chunk: Chunk) -> None:
+        self._raise()
+        self.queue.put(chunk)
+
+    def close(self, failed: bool) -> None:
+        """Wait for the queued chunks (drop them if ``failed``), then raise the writer's error."""
+        self.cancel = failed
+        self.queue.put(None)
+        self.thread.join()
+        if not failed:
+            self._raise()
 
 
 def collect_batch(world: World, policy: FollowerPolicy, episode_ids: np.ndarray, rng: np.random.Generator, *,
                   history: int, max_duration_s: float, chunk_steps: int, on_chunk: Callable[[Chunk], None],
-                  keep: int = 0, on_progress: Callable[[int], None] | None = None) -> list[StepRecord]:
+                  keep: int = 0, on_progress: Callable[[int], None] | None = None,
+                  background: bool = True) -> list[StepRecord]:
     """Fly one batch of collection episodes (one world each) and stream their rows.
 
     An episode ends on collision, separation or its time limit (``max_duration_s``).
@@ -116,16 +201,25 @@ def collect_batch(world: World, policy: FollowerPolicy, episode_ids: np.ndarray,
         history: reading-window length H of the learner.
         max_duration_s: episode time limit [s].
         chunk_steps: control steps per chunk.
-        on_chunk: receives every chunk, in order.
+        on_chunk: receives every chunk, in order, all of them before this returns.
         keep: keep the step records of the first ``keep`` worlds whole (for recordings).
         on_progress: called with the step index.
+        background: call ``on_chunk`` on a writer thread (one at a time, in order) while the
+            next chunk is simulated; False calls it inline.
 
     Returns:
         the step records of the first ``keep`` worlds.
     """
     start, _ = spawn(episode_ids.size, world.swarm, world.sim.takeoff_altitude_m, rng)
-    sink = _ChunkSink(world, episode_ids, chunk_steps, on_chunk, keep)
-    run_flights(world, policy, start, rng, history=history, max_duration_s=max_duration_s, tail_s=0.0,
-                on_step=sink, on_progress=on_progress)
-    sink.flush()
+    writer = _Writer(on_chunk) if background else None
+    sink = _ChunkSink(world, episode_ids, chunk_steps, writer.submit if writer else on_chunk, keep)
+    failed = True
+    try:
+        run_flights(world, policy, start, rng, history=history, max_duration_s=max_duration_s, tail_s=0.0,
+                    on_step=sink, on_progress=on_progress)
+        sink.flush()
+        failed = False
+    finally:
+        if writer is not None:
+            writer.close(failed)
     return sink.kept

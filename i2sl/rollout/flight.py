@@ -9,6 +9,7 @@ import numpy as np
 
 from i2sl.control.interface import ReadingsController, TruthController, TruthView
 from i2sl.control.readings import ReadingWindow
+from i2sl.errors import UserError
 from i2sl.rollout.dagger import EXPERT, HOLD, LEARNER
 from i2sl.rollout.pilot import make_pilot, pilot_command
 from i2sl.rollout.world import ReadingBuffer, World, take_off
@@ -30,7 +31,14 @@ def controller_policy(controller: TruthController | ReadingsController) -> Follo
             cmd = controller.command(window)
         return cmd, np.full(cmd.shape[:2], code, dtype=np.int8)
 
+    policy.reads_readings = code == LEARNER  # type: ignore[attr-defined]
     return policy
+
+
+def _reads_readings(policy: FollowerPolicy) -> bool:
+    """Whether a policy may look at the reading window (a readings controller or a DAgger learner)."""
+    flag = getattr(policy, "reads_readings", None)
+    return bool(flag) if flag is not None else getattr(policy, "learner", None) is not None
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,6 +108,9 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
         on_step: sink called with each step's record.
         on_progress: called with the step index after each step.
     """
+    if world.neighbour_cap and _reads_readings(policy):
+        raise UserError(f"flocking.max_neighbours={world.flocking.max_neighbours}: a sensor-only controller needs "
+                        "every follower's readings of every agent; fly the oracle, or set flocking.max_neighbours=0")
     state, takeoff_s = take_off(world, start, rng)
     e, n, _ = state.pos.shape
     pilot = make_pilot(world.leader, state.pos[:, 0, :], rng)
@@ -113,7 +124,8 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
     done_since = np.full(e, -1, dtype=np.int64)
     tail_k = int(round(tail_s / dt))
     for k in range(max_k):
-        window = buffer.push(world.sense(state.pos, rng))
+        readings = world.sense(state.pos, rng)  # (E, F, N, 4), a fresh array each step
+        window = buffer.push(readings)
         pilot, lead_cmd = pilot_command(pilot, state.pos[:, 0, :])
         cmd = np.zeros((e, n, 3))
         cmd[:, 0] = lead_cmd
@@ -122,10 +134,11 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
             cmd[:, 1:] = fol
         else:  # the leader's head start: followers hover and gather readings
             who = np.full((e, n - 1), HOLD, dtype=np.int8)
-        m = step_metrics(state.pos, state.vel, world.sim.collision_distance_m, world.sim.separation_distance_m)
+        m = step_metrics(state.pos, state.vel, world.sim.collision_distance_m, world.sim.separation_distance_m,
+                         neighbours=world.neighbours(state.pos))
         if on_step is not None:
             on_step(StepRecord(k=k, t=k * dt, pos=state.pos, vel=state.vel, cmd=cmd,
-                               readings=window.readings[:, :, -1], executed_by=who, alive=alive.copy(), metrics=m))
+                               readings=readings, executed_by=who, alive=alive.copy(), metrics=m))
         steps += alive
         done_since = np.where((done_since < 0) & pilot.done, k, done_since)
         collided = (m["colliding_pairs"] > 0) & stop_on_collision

@@ -10,9 +10,10 @@ from i2sl.control.readings import ReadingWindow
 from i2sl.flocking.config import FlockingConfig
 from i2sl.rollout.config import LeaderConfig
 from i2sl.sensors.config import SensorConfig
-from i2sl.sensors.wireless import RadioModel, radio_model, sense
+from i2sl.sensors.wireless import RadioModel, radio_model, sense, sense_links
 from i2sl.sim.config import SimConfig, SwarmConfig
 from i2sl.sim.dynamics import step
+from i2sl.sim.neighbours import Neighbours, nearest
 from i2sl.sim.state import SimParams, SwarmState, hovering, make_params
 
 
@@ -35,26 +36,64 @@ class World:
         return cls(sim=sim, swarm=swarm, flocking=flocking, sensor=sensor, leader=leader,
                    params=make_params(sim, swarm, leader.speed_ms), radio=radio_model(sensor))
 
+    @property
+    def neighbour_cap(self) -> int:
+        """k of the neighbour cut-off (``flocking.max_neighbours``), 0 when every agent is used."""
+        return self.flocking.neighbour_cap(self.swarm.followers)
+
+    def neighbours(self, pos: np.ndarray) -> Neighbours | None:
+        """The followers' k nearest followers (E, F, k) under the cut-off, None without it.
+
+        The same call as the oracle's and the sensor's, so one search serves all of a step.
+        """
+        k = self.neighbour_cap
+        return nearest(pos[:, 1:], k, self.flocking.r_max_m) if k else None
+
     def sense(self, pos: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """(E, F, N, 4) readings of positions (E, N, 3)."""
-        return sense(self.sensor, self.radio, pos, rng)
+        """Readings of positions (E, N, 3): (E, F, N, 4), or (E, F, 1 + k, 4) under the cut-off.
+
+        Under the neighbour cut-off a follower receives only the leader (slot 0) and its k nearest
+        followers (slots 1..k, nearest first, those the oracle uses): the cost is O(N k), not
+        O(N^2). That layout is not the agent-indexed one of :class:`ReadingWindow`, so only
+        truth-based controllers (the oracle) fly such worlds.
+        """
+        nb = self.neighbours(pos)
+        if nb is None:
+            return sense(self.sensor, self.radio, pos, rng)
+        e, f, _ = nb.index.shape
+        links = np.concatenate([np.zeros((e, f, 1), dtype=np.int64), nb.index + 1], axis=2)  # agent ids
+        lost = np.concatenate([np.zeros((e, f, 1), dtype=bool), ~nb.valid], axis=2)
+        return sense_links(self.sensor, self.radio, pos, links, lost, rng)
 
 
 class ReadingBuffer:
-    """The last H readings of every follower, edge-padded before H steps have passed."""
+    """The last H readings of every follower, edge-padded before H steps have passed.
+
+    A ring of 2H slots where every reading is written twice (slots s and s + H), so the last H
+    readings are always the consecutive slots s + 1 .. s + H: a push copies one reading twice
+    instead of shifting H - 1 of them, and the window is a view.
+    """
 
     def __init__(self, history: int) -> None:
         self.history = history
-        self._buf: np.ndarray | None = None  # (H, E, F, N, 4)
+        self._buf: np.ndarray | None = None  # (2H, E, F, N, 4)
+        self._count = 0
 
     def push(self, readings: np.ndarray) -> ReadingWindow:
-        """Append readings (E, F, N, 4) and return the window (E, F, H, N, 4)."""
+        """Append readings (E, F, N, 4) and return the window (E, F, H, N, 4), oldest first.
+
+        The window is a view, valid until the next push.
+        """
+        h = self.history
         if self._buf is None:
-            self._buf = np.repeat(readings[None], self.history, axis=0)
+            self._buf = np.repeat(readings[None], 2 * h, axis=0)
+            self._count = 0
         else:
-            self._buf[:-1] = self._buf[1:]
-            self._buf[-1] = readings
-        return ReadingWindow(readings=self._buf.transpose(1, 2, 0, 3, 4))
+            self._count += 1
+        s = self._count % h
+        self._buf[s] = readings
+        self._buf[s + h] = readings
+        return ReadingWindow(readings=self._buf[s + 1:s + h + 1].transpose(1, 2, 0, 3, 4))
 
 
 def take_off(world: World, pos_ground: np.ndarray, rng: np.random.Generator) -> tuple[SwarmState, np.ndarray]:

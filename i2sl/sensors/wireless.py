@@ -52,6 +52,20 @@ def mean_rss_dbm(radio: RadioModel, dist_m: np.ndarray, nlos: np.ndarray | None 
     return radio.p0_dbm - 10.0 * n * np.log10(np.maximum(dist_m, radio.floor_m))
 
 
+def _segments_blocked(src: np.ndarray, seg: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """(...) bool: which segments src -> src + seg (..., 3) cross an axis-aligned box (slab test)."""
+    out = np.zeros(seg.shape[:-1], dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / seg
+        for box in boxes:  # few boxes: loop over boxes, never over agents
+            t1 = (box[:3] - src) * inv
+            t2 = (box[3:] - src) * inv
+            lo = np.nanmax(np.minimum(t1, t2), axis=-1)
+            hi = np.nanmin(np.maximum(t1, t2), axis=-1)
+            out |= (hi >= np.maximum(lo, 0.0)) & (lo <= 1.0)
+    return out
+
+
 def blocked_links(pos: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     """Which straight links cross an obstacle box (slab test), receivers = followers.
 
@@ -63,17 +77,7 @@ def blocked_links(pos: np.ndarray, boxes: np.ndarray) -> np.ndarray:
         (E, N-1, N) bool, True where the segment follower i -> agent j meets a box.
     """
     p = pos[:, 1:, None, :]  # (E, F, 1, 3) receivers
-    d = pos[:, None, :, :] - p  # (E, F, N, 3) segment direction, t in [0, 1]
-    out = np.zeros(d.shape[:3], dtype=bool)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / d
-        for box in boxes:  # few boxes: loop over boxes, never over agents
-            t1 = (box[:3] - p) * inv
-            t2 = (box[3:] - p) * inv
-            lo = np.nanmax(np.minimum(t1, t2), axis=-1)
-            hi = np.nanmin(np.maximum(t1, t2), axis=-1)
-            out |= (hi >= np.maximum(lo, 0.0)) & (lo <= 1.0)
-    return out
+    return _segments_blocked(p, pos[:, None, :, :] - p, boxes)  # segment direction, t in [0, 1]
 
 
 def sense(cfg: SensorConfig, radio: RadioModel, pos: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -91,33 +95,75 @@ def sense(cfg: SensorConfig, radio: RadioModel, pos: np.ndarray, rng: np.random.
     """
     e, n, _ = pos.shape
     f = n - 1
-    rel = pos[:, None, :, :] - pos[:, 1:, None, :]  # (E, F, N, 3) r_ij = p_j - p_i
-    dist = np.linalg.norm(rel, axis=-1)  # (E, F, N)
+    # r_ij = p_j - p_i, one coordinate at a time: (E, F, N) each (cheaper than (E, F, N, 3) rows)
+    rel = [pos[:, None, :, c] - pos[:, 1:, None, c] for c in range(3)]
     nlos = blocked_links(pos, np.asarray(cfg.obstacles, dtype=float)) if cfg.obstacles else None
-    rss = mean_rss_dbm(radio, dist, nlos)
-    if cfg.noise_model == "folded" and cfg.noise_sigma_db > 0:
-        rss = rss - np.abs(rng.standard_normal(dist.shape)) * cfg.noise_sigma_db
-    elif cfg.noise_model == "gaussian" and cfg.noise_sigma_db > 0:
-        rss = rss + rng.standard_normal(dist.shape) * cfg.noise_sigma_db
-    az = np.arctan2(rel[..., 1], rel[..., 0])
-    el = np.arcsin(np.clip(rel[..., 2] / np.maximum(dist, 1e-9), -1.0, 1.0))
-    if cfg.aoa_sigma_deg > 0:
-        s = np.radians(cfg.aoa_sigma_deg)
-        az = az + rng.standard_normal(dist.shape) * s
-        el = el + rng.standard_normal(dist.shape) * s
-    if cfg.aoa_outlier_rate > 0:
-        hit = rng.random(dist.shape) < cfg.aoa_outlier_rate
-        mag = np.radians(rng.uniform(cfg.aoa_outlier_min_deg, cfg.aoa_outlier_max_deg, dist.shape))
-        sign = np.where(rng.random(dist.shape) < 0.5, -1.0, 1.0)
-        az = np.where(hit, az + sign * mag, az)
-    el = np.clip(el, -np.pi / 2, np.pi / 2)
-    valid = rss >= cfg.sensitivity_dbm
     self_link = np.zeros((f, n), dtype=bool)
     self_link[np.arange(f), np.arange(1, n)] = True
-    valid &= ~self_link[None]
-    out = np.empty((e, f, n, 4), dtype=np.float32)
+    return _readings(cfg, radio, rel, nlos, np.broadcast_to(self_link, (e, f, n)), rng)
+
+
+def sense_links(cfg: SensorConfig, radio: RadioModel, pos: np.ndarray, links: np.ndarray, lost: np.ndarray,
+                rng: np.random.Generator) -> np.ndarray:
+    """Each follower's readings of chosen agents only (the cut-off of big swarms).
+
+    Args:
+        cfg: sensor config (noise, angles, obstacles).
+        radio: derived radio model of ``cfg``.
+        pos: (E, N, 3) positions [m], agent 0 the leader.
+        links: (E, F, L) agent ids follower i receives (e.g. the leader, then its k nearest).
+        lost: (E, F, L) bool, link slots without a transmitter (read as lost).
+        rng: generator for the shadowing and angle noise.
+
+    Returns:
+        (E, F, L, 4) float32 readings; entry [e, i, l] is follower i receiving agent links[e, i, l].
+    """
+    e = pos.shape[0]
+    rows = np.arange(e)[:, None, None]
+    rel = [pos[:, :, c][rows, links] - pos[:, 1:, None, c] for c in range(3)]  # (E, F, L) each
+    nlos = None
+    if cfg.obstacles:
+        src = pos[:, 1:, None, :]
+        nlos = _segments_blocked(src, pos[rows, links] - src, np.asarray(cfg.obstacles, dtype=float))
+    return _readings(cfg, radio, rel, nlos, lost, rng)
+
+
+def _readings(cfg: SensorConfig, radio: RadioModel, rel: list[np.ndarray], nlos: np.ndarray | None,
+              lost: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Readings (..., 4) float32 of links with relative positions ``rel`` = [x, y, z], each (...) [m].
+
+    ``lost`` (...) marks links that are never received (a follower's own entry, empty slots).
+    """
+    x, y, z = rel
+    shape = x.shape
+    dist = np.sqrt(x * x + y * y + z * z)
+    rss = mean_rss_dbm(radio, dist, nlos)
+    if cfg.noise_model == "folded" and cfg.noise_sigma_db > 0:
+        rss = rss - np.abs(rng.standard_normal(shape)) * cfg.noise_sigma_db
+    elif cfg.noise_model == "gaussian" and cfg.noise_sigma_db > 0:
+        rss = rss + rng.standard_normal(shape) * cfg.noise_sigma_db
+    az = np.arctan2(y, x)
+    el = np.arcsin(np.clip(z / np.maximum(dist, 1e-9), -1.0, 1.0))
+    noisy = cfg.aoa_sigma_deg > 0 or cfg.aoa_outlier_rate > 0
+    if cfg.aoa_sigma_deg > 0:
+        s = np.radians(cfg.aoa_sigma_deg)
+        az = az + rng.standard_normal(shape) * s
+        el = el + rng.standard_normal(shape) * s
+    if cfg.aoa_outlier_rate > 0:
+        hit = rng.random(shape) < cfg.aoa_outlier_rate
+        mag = np.radians(rng.uniform(cfg.aoa_outlier_min_deg, cfg.aoa_outlier_max_deg, shape))
+        sign = np.where(rng.random(shape) < 0.5, -1.0, 1.0)
+        az = np.where(hit, az + sign * mag, az)
+    if noisy:
+        el = np.clip(el, -np.pi / 2, np.pi / 2)
+        az = np.mod(az, 2 * np.pi)
+    else:  # arctan2 is in [-pi, pi]: the same numbers as np.mod(az, 2 pi), without its cost (+0.0: no -0)
+        az = np.where(az < 0.0, az + 2 * np.pi, az) + 0.0
+    valid = rss >= cfg.sensitivity_dbm
+    valid &= ~lost
+    out = np.empty((*shape, 4), dtype=np.float32)
     out[..., RSS] = np.where(valid, rss, cfg.sensitivity_dbm)
-    out[..., AZ] = np.where(valid, np.mod(az, 2 * np.pi), 0.0)
+    out[..., AZ] = np.where(valid, az, 0.0)
     out[..., EL] = np.where(valid, el, 0.0)
     out[..., VALID] = valid
     return out

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from i2sl.errors import check
 
 VEHICLE_MODELS = ("px4", "first_order")
-SPAWNS = ("line", "random", "mixed")
+SPAWNS = ("line", "random", "mixed", "grid")
 TAKEOFF_MODES = ("fly", "instant")
 
 
@@ -98,11 +98,12 @@ class SwarmConfig:
 
     followers: int = 6  # follower count (paper: 6 followers + 1 leader)
     follower_max_speed_ms: float = 1.0  # follower speed limit [m/s] (paper §4.3)
-    spawn: str = "line"  # "line" (x=0, y=0,1,..; leader at y=0), "random", or "mixed"
+    spawn: str = "line"  # "line" (x=0, y=0,1,..; leader at y=0), "random", "mixed", or "grid" (big swarms)
     line_spacing_m: float = 1.0  # spacing of the line spawn [m] (original code: 1 m)
     random_radius_m: float = 8.0  # random spawn: followers uniform in a disc of this radius around the leader [m]
     random_min_gap_m: float = 1.0  # random spawn: minimum distance between any two agents [m]
     line_share: float = 0.0  # spawn="mixed": share of worlds that start from the line spawn
+    grid_spacing_m: float = 2.5  # spawn="grid": followers on a square grid behind the leader, this far apart [m]
 
     def __post_init__(self) -> None:
         check(self.followers >= 2, "swarm.followers", self.followers, "must be >= 2")
@@ -113,6 +114,7 @@ class SwarmConfig:
         check(self.random_radius_m > self.random_min_gap_m, "swarm.random_radius_m", self.random_radius_m,
               "must be > swarm.random_min_gap_m")
         check(0.0 <= self.line_share <= 1.0, "swarm.line_share", self.line_share, "must be in [0, 1]")
+        check(self.grid_spacing_m > 0, "swarm.grid_spacing_m", self.grid_spacing_m, "must be > 0")
 
     @property
     def agents(self) -> int:

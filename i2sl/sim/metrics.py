@@ -12,14 +12,31 @@ Per step (arrays (E,)):
 - ``order``: SwarmLab order, mean cosine between follower velocities (pairs) in [-1, 1];
 - ``union``: SwarmLab union, (F - components) / (F - 1) of the follower graph with links
   shorter than the separation distance; 1 is one connected swarm.
+
+Up to :data:`EXACT_MAX_FOLLOWERS` followers every pair is looked at (exact). Past that, or when
+the caller passes the followers' k nearest neighbours (the oracle's cut-off), nothing is O(F^2):
+``d_min`` and ``colliding_pairs`` come from the k-nearest lists (exact unless a follower has more
+than k others within the collision distance); ``d_max`` is the largest distance among the agents
+that are extreme along :data:`DIAMETER_DIRECTIONS` directions, a lower bound of the true value
+within a factor cos(theta) (theta < 14.3 deg, the covering angle of the directions and their
+opposites, so >= 0.969 d_max), exact whenever the farthest pair are extreme along one of them
+(the usual case for a compact swarm); ``separated`` compares that
+estimate; ``union`` counts the components of the k-nearest graph (links shorter than the
+separation distance), which can split a swarm whose linking pairs are in no one's k nearest.
+``order`` and the leader metrics are exact O(F) sums at any size.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from i2sl.sim.neighbours import Neighbours, nearest
+
 STEP_METRICS = ("d_min", "d_max", "colliding_pairs", "leader_contacts", "separated", "leader_dist_mean",
                 "leader_dist_max", "order", "union")
+EXACT_MAX_FOLLOWERS = 64  # above this many followers, pair metrics use the k-nearest structure
+METRIC_NEIGHBOURS = 8  # k of that structure when the caller does not pass one
+DIAMETER_DIRECTIONS = 64  # directions (a half sphere) whose extreme agents estimate d_max
 
 
 def pair_distances(pos: np.ndarray) -> np.ndarray:
@@ -39,7 +56,106 @@ def _components(adj: np.ndarray) -> np.ndarray:
     return (~(reach & lower).any(axis=-1)).sum(axis=-1)
 
 
-def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separation_m: float) -> dict[str, np.ndarray]:
+def _order(vel: np.ndarray) -> np.ndarray:
+    """(E,) mean cosine over pairs of moving followers, from velocities (E, F, 3), in O(F).
+
+    sum_{i<j} u_i . u_j = (|sum_i u_i|^2 - sum_i |u_i|^2) / 2 over the moving followers' unit
+    velocities u (speed > 1 mm/s); 1 when fewer than two move.
+    """
+    speed = np.sqrt(np.einsum("efc,efc->ef", vel, vel))  # (E, F)
+    moving = speed > 1e-3
+    unit = vel * (moving / np.maximum(speed, 1e-9))[..., None]  # zero for the ones that hover
+    total = unit.sum(axis=1)  # (E, 3)
+    m = moving.sum(axis=1)
+    pairs = m * (m - 1) / 2
+    dots = (np.einsum("ec,ec->e", total, total) - np.einsum("efc,efc->e", unit, unit)) / 2
+    return np.where(pairs > 0, dots / np.maximum(pairs, 1), 1.0)
+
+
+def _directions(count: int) -> np.ndarray:
+    """(count, 3) unit vectors spread over a half sphere (Fibonacci lattice)."""
+    i = np.arange(count) + 0.5
+    z = i / count  # (0, 1): the upper half; -u is covered by taking min and max along u
+    phi = i * np.pi * (3.0 - np.sqrt(5.0))
+    r = np.sqrt(1.0 - z * z)
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=-1)
+
+
+def diameter_estimate(pos: np.ndarray, directions: int = DIAMETER_DIRECTIONS) -> np.ndarray:
+    """(E,) largest distance among the agents extreme along ``directions`` directions [m].
+
+    A lower bound of the diameter (the farthest pair) of each world of positions (E, M, 3), within
+    a factor cos(covering angle of the directions), at O(M * directions).
+    """
+    e = pos.shape[0]
+    proj = pos @ _directions(directions).T  # (E, M, D)
+    ext = np.concatenate([proj.argmin(axis=1), proj.argmax(axis=1)], axis=1)  # (E, 2D) agent ids
+    cand = pos[np.arange(e)[:, None], ext]  # (E, 2D, 3)
+    return pair_distances(cand).max(axis=(1, 2))
+
+
+def _graph_components(nb: Neighbours, link_m: float) -> np.ndarray:
+    """(E,) components of the symmetric k-nearest graph with links shorter than ``link_m``."""
+    e, f, k = nb.index.shape
+    edge = (nb.valid & (nb.dist < link_m)).reshape(e * f * k)
+    base = (np.arange(e) * f)[:, None, None]
+    src = np.broadcast_to(np.arange(f)[None, :, None] + base, (e, f, k)).reshape(-1)[edge]
+    dst = (nb.index + base).reshape(-1)[edge]
+    label = np.arange(e * f)  # min-label propagation with pointer jumping
+    while True:
+        new = label.copy()
+        np.minimum.at(new, src, label[dst])
+        np.minimum.at(new, dst, label[src])
+        while True:  # jump to the label's label until nothing changes
+            jumped = new[new]
+            if np.array_equal(jumped, new):
+                break
+            new = jumped
+        if np.array_equal(new, label):
+            break
+        label = new
+    roots = (label == np.arange(e * f)).reshape(e, f)
+    return roots.sum(axis=1)
+
+
+def _pairs_exact(fol: np.ndarray, collision_m: float, separation_m: float) -> dict[str, np.ndarray]:
+    """Pair metrics over every follower pair (E, F, 3)."""
+    f = fol.shape[1]
+    iu, ju = np.triu_indices(f, k=1)
+    diff = fol[:, iu] - fol[:, ju]  # (E, P, 3)
+    fd = np.sqrt(np.einsum("epc,epc->ep", diff, diff))  # (E, P) follower pair distances
+    separated = (fd > separation_m).any(axis=-1)
+    union = np.ones(fol.shape[0])
+    if separated.any():  # a swarm with every pair within the separation distance is one component
+        adj = np.zeros((int(separated.sum()), f, f), dtype=bool)
+        adj[:, iu, ju] = fd[separated] < separation_m
+        adj |= adj.transpose(0, 2, 1)
+        union[separated] = (f - _components(adj)) / max(f - 1, 1)
+    return {"d_min": fd.min(axis=-1), "d_max": fd.max(axis=-1), "colliding_pairs": (fd < collision_m).sum(axis=-1),
+            "separated": separated.astype(np.int64), "union": union}
+
+
+def _pairs_nearest(fol: np.ndarray, nb: Neighbours, collision_m: float, separation_m: float) -> dict[str, np.ndarray]:
+    """Pair metrics from the k nearest lists (see the module docstring for what is estimated)."""
+    e, f, k = nb.index.shape
+    close = nb.valid & (nb.dist < collision_m)  # (E, F, k) directed colliding links
+    colliding = np.zeros(e, dtype=np.int64)
+    if close.any():  # count each unordered pair once, whichever list holds it
+        w, i, j = np.nonzero(close)
+        other = nb.index[w, i, j]
+        pairs = np.unique(np.stack([w, np.minimum(i, other), np.maximum(i, other)], axis=1), axis=0)
+        colliding = np.bincount(pairs[:, 0], minlength=e)
+    d_max = diameter_estimate(fol)
+    separated = d_max > separation_m
+    union = np.ones(e)
+    if separated.any():
+        union = np.where(separated, (f - _graph_components(nb, separation_m)) / max(f - 1, 1), 1.0)
+    return {"d_min": nb.dist[:, :, 0].min(axis=1), "d_max": d_max, "colliding_pairs": colliding,
+            "separated": separated.astype(np.int64), "union": union}
+
+
+def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separation_m: float,
+                 neighbours: Neighbours | None = None) -> dict[str, np.ndarray]:
     """All per-step metrics of E worlds.
 
     Args:
@@ -47,30 +163,28 @@ def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separatio
         vel: (E, N, 3) velocities [m/s].
         collision_m: collision distance [m].
         separation_m: separation distance [m].
+        neighbours: the followers' k nearest neighbours (E, F, k) (e.g. the oracle's cut-off);
+            with it, or past :data:`EXACT_MAX_FOLLOWERS` followers, pair metrics are not O(F^2).
     """
-    d = pair_distances(pos)  # (E, N, N)
-    n = pos.shape[1]
-    f = n - 1
-    fu = np.triu_indices(f, k=1)
-    fd = d[:, 1:, 1:][:, fu[0], fu[1]]  # (E, F(F-1)/2) follower pairs
-    lead = d[:, 0, 1:]  # (E, F)
-    v = vel[:, 1:, :]
-    speed = np.linalg.norm(v, axis=-1)
-    unit = v / np.maximum(speed, 1e-9)[..., None]
-    cos = np.einsum("eic,ejc->eij", unit, unit)[:, fu[0], fu[1]]
-    moving = (speed[:, fu[0]] > 1e-3) & (speed[:, fu[1]] > 1e-3)
-    order = np.where(moving.any(axis=-1), (cos * moving).sum(-1) / np.maximum(moving.sum(-1), 1), 1.0)
-    comps = _components(d[:, 1:, 1:] < separation_m)
+    fol = pos[:, 1:]
+    f = fol.shape[1]
+    if neighbours is None and f <= EXACT_MAX_FOLLOWERS:
+        out = _pairs_exact(fol, collision_m, separation_m)
+    else:
+        nb = neighbours if neighbours is not None else nearest(fol, min(METRIC_NEIGHBOURS, f - 1))
+        out = _pairs_nearest(fol, nb, collision_m, separation_m)
+    to_leader = fol - pos[:, :1]
+    lead = np.sqrt(np.einsum("efc,efc->ef", to_leader, to_leader))  # (E, F)
     return {
-        "d_min": fd.min(axis=-1),
-        "d_max": fd.max(axis=-1),
-        "colliding_pairs": (fd < collision_m).sum(axis=-1),
+        "d_min": out["d_min"],
+        "d_max": out["d_max"],
+        "colliding_pairs": out["colliding_pairs"],
         "leader_contacts": (lead < collision_m).sum(axis=-1),
-        "separated": (fd > separation_m).any(axis=-1).astype(np.int64),
+        "separated": out["separated"],
         "leader_dist_mean": lead.mean(axis=-1),
         "leader_dist_max": lead.max(axis=-1),
-        "order": order,
-        "union": (f - comps) / max(f - 1, 1),
+        "order": _order(vel[:, 1:]),
+        "union": out["union"],
     }
 
 

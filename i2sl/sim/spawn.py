@@ -20,6 +20,24 @@ def line_spawn(worlds: int, swarm: SwarmConfig, z_m: float) -> np.ndarray:
     return pos
 
 
+def grid_spawn(worlds: int, swarm: SwarmConfig, z_m: float) -> np.ndarray:
+    """Followers on a square horizontal grid behind the leader (any swarm size; no overlap).
+
+    The leader is at the origin, the grid's first row one spacing behind it (-y), centred in x.
+
+    Returns:
+        (E, N, 3) positions [m].
+    """
+    f, s = swarm.followers, swarm.grid_spacing_m
+    side = int(np.ceil(np.sqrt(f)))
+    k = np.arange(f)
+    pos = np.zeros((worlds, f + 1, 3))
+    pos[:, 1:, 0] = (k % side - (side - 1) / 2) * s
+    pos[:, 1:, 1] = -(1 + k // side) * s
+    pos[:, :, 2] = z_m
+    return pos
+
+
 def random_spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Generator,
                  max_tries: int = 200) -> np.ndarray:
     """Leader at the origin, followers uniform in a disc around it, no two closer than the gap.
@@ -54,11 +72,13 @@ def random_spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Gen
 
 
 def spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Spawn positions by ``swarm.spawn`` ("line", "random" or "mixed" with ``line_share``).
+    """Spawn positions by ``swarm.spawn`` ("line", "random", "mixed" with ``line_share``, or "grid").
 
     Returns:
         positions (E, N, 3) [m] and a bool (E,) marking the worlds that start from the line.
     """
+    if swarm.spawn == "grid":
+        return grid_spawn(worlds, swarm, z_m), np.zeros(worlds, dtype=bool)
     if swarm.spawn == "line":
         line = np.ones(worlds, dtype=bool)
     elif swarm.spawn == "random":

@@ -69,7 +69,7 @@ def run_train(cfg: I2SLConfig, config: dict, on_batch: Callable[[int, int, int],
     out = model_path(cfg.paths.models, it)
     summary = {"iteration": it, "model": cfg.model.name, "dataset": str(path), "dataset_version": path.name,
                "samples": len(data), "train_rows": result.train_rows, "val_rows": result.val_rows,
-               "best_epoch": result.best_epoch, "epochs_run": len(result.epochs), "val_loss": result.val_loss,
+               "best_epoch": result.best_epoch, "best_epoch_f1": result.best_epoch_f1, "epochs_run": len(result.epochs), "val_loss": result.val_loss,
                "val_mse_migration": result.val_mse_migration, "val_mse_reynolds": result.val_mse_reynolds,
                "val_nmse_reynolds": result.val_nmse_reynolds, "warm_start": init is not None,
                "followers": followers}

@@ -28,8 +28,11 @@ def test_defaults_follow_the_paper():
     assert cfg.swarm.followers == 6 and cfg.sim.takeoff_altitude_m == 45
     assert cfg.sim.physics_hz == 200 and cfg.sim.control_hz == 10
     assert cfg.leader.pilot == "zigzag" and cfg.leader.speed_ms == 1.0 and cfg.leader.head_start_s == 5
-    coll, _ = load_config(["experiment=collect"])
-    assert coll.leader.pilot == "random" and coll.leader.speed_ms == 0.7 and coll.leader.duration_s == 80
+    paper, _ = load_config(["experiment=collect", "leader=collect"])  # the paper's collection pilot
+    assert paper.leader.pilot == "random" and paper.leader.speed_ms == 0.7 and paper.leader.duration_s == 80
+    assert paper.leader.turn_every_s == 0
+    coll, _ = load_config(["experiment=collect"])  # i2sl's default adds turns and speeds
+    assert coll.leader.pilot == "random" and coll.leader.turn_every_s > 0 and coll.leader.duration_s == 80
 
 
 def test_numeric_iteration_choice_maps_to_group():

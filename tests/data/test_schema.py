@@ -59,14 +59,14 @@ def test_samples_batch_rejects_bad_input() -> None:
 
 def test_flight_batch_has_declared_schema() -> None:
     n = 4
-    b = S.flight_batch(episode=7, step=np.zeros(n), t=0.0, agent=np.arange(n), pos=np.ones((n, 3)),
+    b = S.flight_batch(iteration=1, episode=7, step=np.zeros(n), t=0.0, agent=np.arange(n), pos=np.ones((n, 3)),
                        vel=np.zeros((n, 3)), cmd=np.full((n, 3), 2.0), controller="oracle")
     assert b.schema.equals(S.flight_schema(), check_metadata=True)
     assert b.column(S.ROLE).to_pylist() == ["leader", "follower", "follower", "follower"]
     assert b.column(S.CONTROLLER).to_pylist() == ["oracle"] * n
     assert b.column(S.CMD_VZ).to_pylist() == [2.0] * n
     with pytest.raises(ValueError, match="pos"):
-        S.flight_batch(episode=0, step=0, t=0.0, agent=0, pos=np.ones((1, 2)), vel=np.zeros((1, 3)),
+        S.flight_batch(iteration=1, episode=0, step=0, t=0.0, agent=0, pos=np.ones((1, 2)), vel=np.zeros((1, 3)),
                        cmd=np.zeros((1, 3)), controller="oracle")
 
 

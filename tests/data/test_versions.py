@@ -51,7 +51,7 @@ def write(root: Path, episodes: list[int], name: str = "d", **kw: object) -> str
         for e in episodes:
             w.write(SAMPLES, batch(e))
             n = 4
-            w.write("flight", flight_batch(episode=e, step=0, t=0.0, agent=np.arange(n),
+            w.write("flight", flight_batch(iteration=1, episode=e, step=0, t=0.0, agent=np.arange(n),
                                            pos=np.zeros((n, 3)), vel=np.zeros((n, 3)),
                                            cmd=np.zeros((n, 3)), controller="oracle"))
     assert w.version is not None

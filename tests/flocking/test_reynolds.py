@@ -89,3 +89,49 @@ def test_permutation_equivariance(seed):
     a = flocking_command(CFG, pos).command
     b = flocking_command(CFG, shuffled).command
     np.testing.assert_allclose(b, a[:, perm], atol=1e-12)
+
+
+def _loop_nearest(cfg, pos, k):
+    """Eq. 1-5 with N_i = the k nearest other followers within r_max (plain loop)."""
+    e, n, _ = pos.shape
+    out = np.zeros((e, n - 1, 3))
+    for w in range(e):
+        for i in range(1, n):
+            d = {j: np.linalg.norm(pos[w, j] - pos[w, i]) for j in range(1, n) if j != i}
+            nb = [j for j in sorted(d, key=d.get)[:k] if d[j] < cfg.r_max_m]
+            sep, coh = np.zeros(3), np.zeros(3)
+            for j in nb:
+                r = pos[w, j] - pos[w, i]
+                sep -= cfg.k_sep * r / np.dot(r, r) / len(nb)
+                coh += cfg.k_coh * r / len(nb)
+            m = pos[w, 0] - pos[w, i]
+            v = sep + coh + cfg.k_mig * m / np.linalg.norm(m)
+            nv = np.linalg.norm(v)
+            out[w, i - 1] = v if nv <= cfg.vmax_ms else v * cfg.vmax_ms / nv
+    return out
+
+
+@pytest.mark.parametrize("k", [1, 3, 8])
+def test_neighbour_cut_off_equals_loop_over_k_nearest(k):
+    cfg = FlockingConfig(max_neighbours=k, r_max_m=9.0)
+    pos = np.random.default_rng(5).normal(scale=5.0, size=(4, 20, 3))
+    np.testing.assert_allclose(flocking_command(cfg, pos).command, _loop_nearest(cfg, pos, k), atol=1e-12)
+
+
+def test_cut_off_at_or_above_the_swarm_is_the_paper_model_bit_for_bit():
+    pos = np.random.default_rng(6).normal(scale=4.0, size=(3, 7, 3))
+    paper = flocking_command(CFG, pos)
+    for k in (5, 6, 50):  # k >= F - 1 keeps every follower: the default path, unchanged
+        cut = flocking_command(FlockingConfig(max_neighbours=k), pos)
+        np.testing.assert_array_equal(cut.command, paper.command)
+        np.testing.assert_array_equal(cut.reynolds, paper.reynolds)
+    near = flocking_command(FlockingConfig(max_neighbours=4), pos)  # the grid path, 4 of 5 others
+    assert not np.allclose(near.reynolds, paper.reynolds)
+
+
+def test_oracle_reuses_its_answer_for_equal_positions_only():
+    pos = np.random.default_rng(8).normal(size=(2, 7, 3))
+    a = flocking_command(CFG, pos)
+    assert flocking_command(CFG, pos.copy()) is a
+    assert flocking_command(FlockingConfig(k_sep=3.0), pos) is not a
+    assert not a.command.flags.writeable

@@ -122,3 +122,33 @@ def test_realistic_profile_noise_is_zero_mean():
     err = np.degrees(np.angle(np.exp(1j * (r[:, 0, 0, AZ] - math.pi))))  # leader is at azimuth pi
     assert np.median(np.abs(err)) == pytest.approx(5.0 * 0.674, abs=0.5)
     assert 0.01 < (np.abs(err) > 60).mean() < 0.03
+
+
+@pytest.mark.parametrize("cfg", [SensorConfig(), SensorConfig(noise_model="gaussian", aoa_sigma_deg=3.0, aoa_outlier_rate=0.1),
+                                 SensorConfig(noise_model="none", obstacles=[[0.0, 0.0, 40.0, 3.0, 3.0, 50.0]])],
+                         ids=["paper", "noisy-angles", "obstacle"])
+def test_sense_links_of_every_agent_equals_sense(cfg):
+    from i2sl.sensors.wireless import sense_links
+
+    pos = np.random.default_rng(2).normal(scale=6.0, size=(5, 6, 3)) + [0, 0, 45]
+    e, n, _ = pos.shape
+    links = np.broadcast_to(np.arange(n), (e, n - 1, n))
+    own = np.broadcast_to(np.arange(n)[None, :] == np.arange(1, n)[:, None], (e, n - 1, n))
+    a = sense(cfg, radio_model(cfg), pos, np.random.default_rng(9))
+    b = sense_links(cfg, radio_model(cfg), pos, links, own, np.random.default_rng(9))
+    np.testing.assert_array_equal(a.view(np.uint32), b.view(np.uint32))  # bit for bit, same noise draws
+
+
+def test_sense_links_reads_chosen_agents_and_loses_empty_slots():
+    from i2sl.sensors.wireless import sense_links
+
+    pos = np.random.default_rng(4).normal(scale=5.0, size=(2, 8, 3))
+    links = np.array([[[0, 3, 5]] * 7] * 2)  # every follower hears agents 0, 3 and 5
+    lost = np.zeros(links.shape, dtype=bool)
+    lost[:, :, 2] = True  # ... but the last slot is empty
+    got = sense_links(NOISELESS, radio_model(NOISELESS), pos, links, lost, np.random.default_rng(0))
+    full = sense(NOISELESS, radio_model(NOISELESS), pos, np.random.default_rng(0))
+    np.testing.assert_array_equal(got[:, :, 0], full[:, :, 0])
+    own3 = np.arange(7) == 2  # follower 2 is agent 3: its own slot is invalid in both
+    np.testing.assert_array_equal(got[:, ~own3, 1], full[:, ~own3, 3])
+    assert (got[..., 2, VALID] == 0).all() and (got[..., 2, RSS] == NOISELESS.sensitivity_dbm).all()

@@ -90,3 +90,56 @@ def test_physics_rate_must_divide():
 
     with pytest.raises(ConfigError, match="physics_hz"):
         SimConfig(physics_hz=205, control_hz=10)
+
+
+def _substep_loop(p, state, sp):
+    """The 200 Hz model as a plain loop over physics steps and agents (the reference)."""
+    from i2sl.geometry import clamp_norm
+
+    pos, vel, acc = state.pos.copy(), state.vel.copy(), state.acc.copy()
+    sp = clamp_norm(np.where(np.isfinite(sp).all(-1, keepdims=True), sp, 0.0), p.max_speed[None, :])
+    alpha = np.array([p.alpha_att, p.alpha_att, p.alpha_thr])
+    for e in range(pos.shape[0]):
+        w = state.wind[e]
+        for i in range(pos.shape[1]):
+            for _ in range(p.substeps):
+                if p.model == "first_order":
+                    vel[e, i] += (sp[e, i] - vel[e, i]) * p.alpha_fo
+                else:
+                    a = p.gain * (sp[e, i] - vel[e, i]) + p.drag * (sp[e, i] - w)
+                    a[:2] = clamp_norm(a[:2], p.acc_xy)
+                    a[2] = np.clip(a[2], -p.acc_down, p.acc_up)
+                    acc[e, i] += (a - acc[e, i]) * alpha
+                    vel[e, i] += (acc[e, i] - p.drag * (vel[e, i] - w)) * p.dt
+                pos[e, i] += vel[e, i] * p.dt
+    return pos, vel, acc
+
+
+@pytest.mark.parametrize("model", ["px4", "first_order"])
+@pytest.mark.parametrize("vel_p_xy", [1.8, 40.0])  # 40: the velocity loop's modes are complex (exact check)
+def test_period_map_equals_substep_loop(model, vel_p_xy):
+    from i2sl.sim.state import SwarmState
+
+    sim = SimConfig(vehicle=VehicleConfig(model=model, vel_p_xy=vel_p_xy))
+    p = make_params(sim, SwarmConfig(followers=4, follower_max_speed_ms=3.0), leader_speed_ms=2.0)
+    rng = np.random.default_rng(7)
+    e, n = 6, 5
+    state = SwarmState(pos=rng.normal(size=(e, n, 3)) * 5 + [0, 0, 45], vel=rng.normal(size=(e, n, 3)),
+                       acc=rng.normal(size=(e, n, 3)), wind=rng.normal(size=(e, 3)), rejected=np.zeros(e, np.int64))
+    for k in range(12):  # gentle and violent setpoints: most agents linear, some at the tilt/thrust limits
+        sp = rng.normal(size=(e, n, 3)) * (3.0 if k % 3 == 0 else 0.2)
+        sp[0, 1] = np.nan if k == 4 else sp[0, 1]
+        ref = _substep_loop(p, state, sp)
+        state = step(p, state, sp, rng)
+        for got, want in zip((state.pos, state.vel, state.acc), ref, strict=True):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    assert state.rejected[0] == 1
+
+
+def test_step_leaves_its_input_state_alone():
+    p = _params("px4")
+    state = hovering(np.zeros((2, 3, 3)), p)
+    before = (state.pos.copy(), state.vel.copy(), state.acc.copy())
+    step(p, state, np.ones((2, 3, 3)), np.random.default_rng(0))
+    for a, b in zip((state.pos, state.vel, state.acc), before, strict=True):
+        np.testing.assert_array_equal(a, b)

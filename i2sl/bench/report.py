@@ -1,0 +1,121 @@
+"""The bench results as one markdown table (printed by ``i2sl bench``, saved as ``results.md``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+PROFILE_FILE = "profile.md"  # the collection loop's cProfile before/after, kept beside the results
+
+
+def _n(x: float | None, unit: str = "") -> str:
+    """A number with thousands separators and about three significant digits."""
+    if x is None:
+        return "not measured"
+    if abs(x) >= 100:
+        s = f"{x:,.0f}"
+    elif abs(x) >= 10:
+        s = f"{x:.1f}"
+    else:
+        s = f"{x:.3g}"
+    return f"{s}{unit}"
+
+
+def _ratio(a: float | None, b: float | None) -> str:
+    return f"{a / b:.2f}x" if a is not None and b else "-"
+
+
+def _peer_at(rows: list, key: str, value: int) -> dict | None:
+    return next((r for r in rows if r and r.get(key) == value), None)
+
+
+def table(res: dict) -> str:
+    """The single table: one row per measurement, with the peer measured in the same run."""
+    rows = res["rows"]
+    out = ["| measurement | setting | result | peer, same run | ours / peer |", "|---|---|---|---|---|"]
+
+    def add(what: str, setting: str, result: str, peer: str = "-", ratio: str = "-") -> None:
+        out.append(f"| {what} | {setting} | {result} | {peer} | {ratio} |")
+
+    for r in rows["world_7"]:
+        e = r["worlds"]
+        v = _peer_at(rows["vmas"], "envs", e)
+        rp = _peer_at(rows["rotorpy"], "vehicles", 7 * e)
+        peer, ratio = [], []
+        if v and "realtime_factor" in v:
+            peer.append(f"VMAS {_n(v['realtime_factor'], 'x')}")
+            ratio.append(f"VMAS {_ratio(r['realtime_factor'], v['realtime_factor'])}")
+        if rp and "realtime_factor_per_7quad_world" in rp:
+            peer.append(f"RotorPy {_n(rp['realtime_factor_per_7quad_world'], 'x')} ({rp['vehicles']} veh.)")
+            ratio.append(f"RotorPy {_ratio(r['realtime_factor'], rp['realtime_factor_per_7quad_world'])}")
+        add("world, 7 agents", f"E={e}, {r['steps']} steps", f"{_n(r['realtime_factor'], 'x')} real time, "
+            f"{_n(r['agent_steps_per_s'])} agent-steps/s", "; ".join(peer) or "-", "; ".join(ratio) or "-")
+    for r in rows["world_big"] + rows["world_dense"]:
+        cut = f"k={r['max_neighbours']} nearest" if r["max_neighbours"] else "all pairs (no cut-off)"
+        add(f"world, {r['agents']} agents", f"E={r['worlds']}, {cut}",
+            f"{_n(r['agent_steps_per_s'])} agent-steps/s ({_n(r['realtime_factor'], 'x')} real time)")
+    e_best = res["collect_best_worlds"]
+    v = _peer_at(rows["vmas"], "envs", e_best)
+    rp = _peer_at(rows["rotorpy"], "vehicles", 7 * e_best)
+    for r in rows["collect_1"]:
+        peer = ratio = "-"
+        if r["worlds"] == e_best:
+            if v and "realtime_factor" in v:
+                peer, ratio = f"VMAS {_n(v['realtime_factor'], 'x')}", f"VMAS {_ratio(r['realtime_factor'], v['realtime_factor'])}"
+            if rp and "realtime_factor_per_7quad_world" in rp:
+                peer += f"; RotorPy {_n(rp['realtime_factor_per_7quad_world'], 'x')}"
+                ratio += f"; RotorPy {_ratio(r['realtime_factor'], rp['realtime_factor_per_7quad_world'])}"
+        best = " (best E)" if r["worlds"] == e_best else ""
+        add("collection loop, iteration 1 (expert)", f"E={r['worlds']}, {r['episodes']} episodes{best}",
+            f"{_n(r['realtime_factor'], 'x')} real time ({_n(r['flight_hours'], ' h')} in {_n(r['wall_s'], ' s')}), "
+            f"peak {_n(r['peak_rss_mb'], ' MB')}", peer, ratio)
+    for r in rows["collect_2"]:
+        add("collection loop, iteration 2 (learner in the loop)", f"E={r['worlds']}, {r['episodes']} episodes, "
+            f"learner flew {r['learner_share']:.0%}", f"{_n(r['realtime_factor'], 'x')} real time, peak "
+            f"{_n(r['peak_rss_mb'], ' MB')}")
+    for r in rows["paper_budget"]:
+        add("paper budget: 24 h of 7-quad flight", f"E={r['worlds']}, {r['episodes']} episodes, shards=jobs="
+            f"{r['jobs']}", f"{_n(r['seconds_per_24h'], ' s')} per 24 h ({_n(r['flight_hours'], ' h')} in "
+            f"{_n(r['wall_s'], ' s')}), peak {_n(r['peak_rss_mb'], ' MB')}")
+    for r in rows["inference"]:
+        add(f"learner inference ({r['model']} model)", f"{r['followers']:,} followers batched",
+            f"{_n(r['decisions_per_s'])} decisions/s; one follower {_n(r['latency_follower_ms'], ' ms')}, "
+            f"one world (6) {_n(r['latency_world_ms'], ' ms')}")
+    for r in rows["training"]:
+        add(f"training F1+F2 ({r['model']} model)", f"batch {r['batch_size']}, {r['train_rows']:,} windows, 1 epoch",
+            f"{_n(r['samples_per_s'])} samples/s")
+    mk = res["make_all_seconds"]
+    add("default `make all` (3 iterations)", "read from make_all_seconds.txt",
+        f"{_n(mk, ' s')}" if mk is not None else "not measured")
+    return "\n".join(out)
+
+
+def markdown(res: dict, profile_dir: Path | None = None) -> str:
+    """results.md: the table, the headline keys, the machine, and the loop's profiles if saved."""
+    m = res["machine"]
+    lines = [
+        "# i2sl benchmark" + (" (quick smoke run: sizes too small to mean anything)" if res["quick"] else ""),
+        "",
+        f"Machine: {m['cores']} cores, {m['cpu']}; Python {m['python']}, numpy {m['numpy']}, torch {m['torch']}, "
+        f"pyarrow {m['pyarrow']}; {m['date']}; 1-min load average at the start {m['load_avg_1min_at_start']:.2f}.",
+        f"Every throughput row is the best of {res['repeats']} repeats (collection rows: one run each; the "
+        "machine is shared, other jobs only slow a run down). Torch runs with 1 thread (ours and peers). "
+        "Produced by `make bench` (`i2sl bench`).",
+        "",
+        table(res),
+        "",
+        "Headline keys (results.json): " + ", ".join(
+            f"`{k}` = {_n(res[k]) if isinstance(res[k], int | float) else res[k]}"
+            for k in ("collect_realtime_factor_7", "vmas_ratio", "rotorpy_ratio", "paper_budget_seconds",
+                      "peak_rss_mb_paper", "inference_decisions_per_s", "train_samples_per_s_bs32",
+                      "make_all_seconds", "agent_steps_per_s_n1000")) + f" (paper budget with {res['paper_budget_setting']}).",
+        "",
+        "Real time factor = simulated swarm-seconds per wall-second (E worlds x simulated time / wall time). "
+        "World rows fly the collection world (random pilot, instant take-off) with the oracle through the flight "
+        "loop: physics 200 Hz, control 10 Hz, sensing, oracle and metrics, nothing written. Collection rows are "
+        "`run_collect` in a fresh process (world, expert labels, parquet) with its peak RSS. VMAS: `flocking`, "
+        "7 agents, same E; RotorPy: `BatchedMultirotor` with 7 x E vehicles (per 7-quad world).",
+    ]
+    prof = (profile_dir or Path("bench")) / PROFILE_FILE
+    if prof.is_file():
+        lines += ["", prof.read_text().rstrip()]
+    return "\n".join(lines) + "\n"

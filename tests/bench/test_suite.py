@@ -1,0 +1,30 @@
+"""Smoke test of the bench suite: the quick run writes every required key (no timing asserted)."""
+
+import json
+import math
+
+import pytest
+
+from i2sl.bench import suite
+
+
+def test_quick_bench_writes_results_with_the_required_keys(tmp_path, monkeypatch):
+    plan = suite.Plan(world_e=(1, 2), world_s=(0.5, 0.5), big_n=((1000, 1, 0.2),), dense_n=(), collect_e=(2,),
+                      collect_episodes=2, collect_duration_s=6.0, learner_episodes=2, paper_jobs=(1,),
+                      inference_worlds=4, train_rows=1200, train_batches=(32,), peer_steps=1, rotorpy_steps=1,
+                      repeats=1)
+    monkeypatch.setattr(suite, "QUICK", plan)
+    (tmp_path / suite.MAKE_ALL_FILE).write_text("123.4\n")
+    res = suite.run_bench(tmp_path, quick=True)
+    saved = json.loads((tmp_path / "results.json").read_text())
+    for key in suite.KEYS:
+        assert key in saved, key
+        if key in ("vmas_ratio", "rotorpy_ratio") and saved[key] is None:  # peer not installed here
+            continue
+        assert isinstance(saved[key], int | float) and math.isfinite(saved[key]) and saved[key] > 0, key
+    assert saved["make_all_seconds"] == pytest.approx(123.4)
+    assert saved["machine"]["cores"] >= 1 and saved["machine"]["numpy"]
+    md = (tmp_path / "results.md").read_text()
+    assert md.count("| measurement |") == 1  # one table
+    assert "collection loop, iteration 2" in md and "paper budget" in md
+    assert res["rows"]["collect_2"][0]["learner_share"] > 0  # the learner really flew
