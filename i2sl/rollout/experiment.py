@@ -11,7 +11,6 @@ from i2sl.rollout.config import ExperimentConfig
 from i2sl.rollout.flight import StepRecord, controller_policy, run_flights
 from i2sl.rollout.log import FlightLog
 from i2sl.rollout.world import World
-from i2sl.sim.metrics import STEP_METRICS
 from i2sl.sim.spawn import spawn
 
 
@@ -47,18 +46,5 @@ def fly_experiment(world: World, controller: TruthController | ReadingsControlle
                       max_duration_s=exp.max_duration_s, tail_s=exp.tail_s,
                       stop_on_collision=exp.stop_on_collision, stop_on_separation=exp.stop_on_separation,
                       on_step=sink, on_progress=on_progress)
-    recs = sink.records
-    return FlightLog(
-        t=np.array([r.t for r in recs]),
-        pos=np.stack([r.pos for r in recs]),
-        vel=np.stack([r.vel for r in recs]),
-        cmd=np.stack([r.cmd for r in recs]),
-        readings=np.stack([r.readings for r in recs]),
-        alive=np.stack([r.alive for r in recs]),
-        metrics={name: np.stack([r.metrics[name] for r in recs]) for name in STEP_METRICS},
-        controller=controller.name,
-        seeds=seed + np.arange(e),
-        takeoff_s=end.takeoff_s,
-        end_reason=end.reason,
-        rejected=end.rejected,
-    )
+    return FlightLog.from_records(sink.records, controller=controller.name, seeds=seed + np.arange(e),
+                                  takeoff_s=end.takeoff_s, end_reason=end.reason, rejected=end.rejected)

@@ -50,6 +50,22 @@ class FlightLog:
         """N."""
         return self.pos.shape[2]
 
+    @classmethod
+    def from_records(cls, records: list, *, controller: str, seeds: np.ndarray, takeoff_s: np.ndarray,
+                     end_reason: np.ndarray, rejected: np.ndarray | None = None) -> FlightLog:
+        """Stack per-step records (:class:`i2sl.rollout.flight.StepRecord`) into a log."""
+        from i2sl.sim.metrics import STEP_METRICS
+
+        return cls(
+            t=np.array([r.t for r in records]),
+            pos=np.stack([r.pos for r in records]),
+            vel=np.stack([r.vel for r in records]),
+            cmd=np.stack([r.cmd for r in records]),
+            readings=np.stack([r.readings for r in records]),
+            alive=np.stack([r.alive for r in records]),
+            metrics={name: np.stack([r.metrics[name] for r in records]) for name in STEP_METRICS},
+            controller=controller, seeds=seeds, takeoff_s=takeoff_s, end_reason=end_reason, rejected=rejected)
+
     def steps_of(self, flight: int) -> int:
         """Number of control steps flight ``flight`` actually flew."""
         return int(self.alive[:, flight].sum())

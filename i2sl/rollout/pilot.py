@@ -49,7 +49,9 @@ def read_waypoints(path: str | Path) -> np.ndarray:
     except (OSError, UnicodeDecodeError) as exc:
         raise UserError(f"leader.path={str(path)!r}: cannot read waypoint file ({exc})") from None
     rows = [r for r in rows if any(c.strip() for c in r)]
-    if not rows or [c.strip().lower() for c in rows[0]] != ["x", "y", "z"]:
+    if not rows:
+        raise UserError(f"leader.path={str(path)!r}: the waypoint file is empty")
+    if [c.strip().lower() for c in rows[0]] != ["x", "y", "z"]:
         raise UserError(f"leader.path={str(path)!r}: the first line must be the header x,y,z")
     if len(rows) < 2:
         raise UserError(f"leader.path={str(path)!r}: no waypoints after the header")

@@ -358,15 +358,9 @@ def record_episodes(rrd_dir: Path, kept: list, ids: np.ndarray, iteration: int, 
     """Write the kept episodes of a batch as .rrd recordings."""
     from i2sl.record import write_flight_rrd
     from i2sl.rollout.log import FlightLog
-    from i2sl.sim.metrics import STEP_METRICS
 
-    log = FlightLog(
-        t=np.array([r.t for r in kept]), pos=np.stack([r.pos for r in kept]), vel=np.stack([r.vel for r in kept]),
-        cmd=np.stack([r.cmd for r in kept]), readings=np.stack([r.readings for r in kept]),
-        alive=np.stack([r.alive for r in kept]),
-        metrics={m: np.stack([r.metrics[m] for r in kept]) for m in STEP_METRICS},
-        controller="dagger", seeds=ids.astype(np.int64), takeoff_s=np.zeros(len(ids)),
-        end_reason=np.array(["-"] * len(ids)))
+    log = FlightLog.from_records(kept, controller="dagger", seeds=ids.astype(np.int64),
+                                 takeoff_s=np.zeros(len(ids)), end_reason=np.array(["-"] * len(ids)))
     rrd_dir.mkdir(parents=True, exist_ok=True)
     for e, ep in enumerate(ids):
         write_flight_rrd(rrd_dir / f"iter{iteration}_episode_{int(ep):04d}.rrd", log, e,

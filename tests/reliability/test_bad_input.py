@@ -102,7 +102,7 @@ CASES = [
     ("missing waypoint file", ["zigzag", "experiment=waypoints", "leader.path=nope.csv"],
      "leader.path='nope.csv': waypoint file not found", None),
     ("empty waypoint file", ["zigzag", "experiment=waypoints", "leader.path=path.csv"],
-     "leader.path='path.csv'", waypoints("")),
+     "leader.path='path.csv': the waypoint file is empty", waypoints("")),
     ("header only", ["zigzag", "experiment=waypoints", "leader.path=path.csv"],
      "no waypoints after the header", waypoints("x,y,z\n")),
     ("malformed header", ["zigzag", "experiment=waypoints", "leader.path=path.csv"],
