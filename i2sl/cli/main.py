@@ -128,10 +128,13 @@ def train(overrides: Overrides = None,
 
     from i2sl.workflow.sweep import run_sweep
 
-    sweep_dir = Path("runs") / f"sweep-{time.strftime('%Y%m%d-%H%M%S')}"
     ev_defaults = ["evaluate.controllers=[learned,oracle]", "evaluate.rrd=false", "evaluate.figures=false"]
 
     def go() -> None:
+        from i2sl.config.compose import expand_sweep, load_config
+
+        base, _ = load_config(expand_sweep(list(overrides or []))[0])
+        sweep_dir = Path(base.paths.runs) / f"sweep-{time.strftime('%Y%m%d-%H%M%S')}"
         table = run_sweep(list(overrides or []), sweep_dir, lambda ov: run_command("train", ov, body),
                           lambda ov: run_command("evaluate", ov, _evaluate_body, defaults=ev_defaults))
         show_table(table, title=f"sweep ({len(table)} runs)")

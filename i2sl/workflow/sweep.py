@@ -31,13 +31,15 @@ def run_sweep(overrides: list[str], sweep_dir: Path, train_one: Callable[[list[s
               evaluate_one: Callable[[list[str]], dict | None]) -> pd.DataFrame:
     """Train and evaluate every combination; one row per combination."""
     rows = []
-    for k, combo in enumerate(expand_sweep(overrides)):
+    combos = expand_sweep(overrides)
+    varied = [i for i in range(len(combos[0])) if len({c[i] for c in combos}) > 1]  # the swept keys
+    for k, combo in enumerate(combos):
         ov = combo_overrides(combo, sweep_dir, k)
         t = train_one(ov) or {}
         ev = evaluate_one([*ov, f"out={sweep_dir / f'combo{k:02d}' / 'evaluate'}"]) or {}
         cells = [c for c in ev.get("cells", []) if c.get("controller") == "learned"]
         rows.append({
-            "overrides": " ".join(combo), "val_loss": t.get("val_loss"), "val_nmse_f2": t.get("val_nmse_reynolds"),
+            "overrides": " ".join(combo[i] for i in varied), "val_loss": t.get("val_loss"), "val_nmse_f2": t.get("val_nmse_reynolds"),
             "collision_flights": sum(c["collision_flights"] for c in cells),
             "separation_flights": sum(c["separation_flights"] for c in cells),
             "median_d_min": min((c["median_d_min"] for c in cells), default=None),
