@@ -53,7 +53,7 @@ def _md(df: pd.DataFrame) -> str:
             if v is None or (isinstance(v, float) and np.isnan(v)):
                 vals.append("")
             elif isinstance(v, float):
-                vals.append(f"{v:.4g}" if c in ("val_loss", "val_nmse_f2") else f"{v:.2f}")
+                vals.append(f"{v:.4g}" if c in ("val_loss", "val_nmse_f2") else f"{int(v)}" if c == "samples" else f"{v:.2f}")
             else:
                 vals.append(str(v))
         body += "| " + " | ".join(vals) + " |\n"
