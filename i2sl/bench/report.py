@@ -8,7 +8,7 @@ PROFILE_FILE = "profile.md"  # the collection loop's cProfile before/after, kept
 
 
 def _n(x: float | None, unit: str = "") -> str:
-    """A number with thousands separators and about three significant digits."""
+    """A number with thousands separators and about three significant digits ("not measured" for None)."""
     if x is None:
         return "not measured"
     if abs(x) >= 100:
@@ -89,6 +89,31 @@ def table(res: dict) -> str:
     return "\n".join(out)
 
 
+# (key, target, higher is better, what limits it when missed)
+TARGETS = (
+    ("collect_realtime_factor_7", 3000.0, True, "parquet encoding (the data layer's zstd + dictionary on float "
+     "columns) on the second core; the simulation alone is in the world rows"),
+    ("vmas_ratio", 4.5, True, "parquet encoding: the collection loop waits for its writer; the world alone is ~10x VMAS"),
+    ("paper_budget_seconds", 30.0, False, "parquet encoding, and the other jobs sharing the 2 cores"),
+    ("peak_rss_mb_paper", 2000.0, False, ""),
+    ("inference_decisions_per_s", 1e6, True, "compute: ~0.24 MFLOP per decision (set model, 5 neighbours) "
+     "on one fp32 thread; needs a smaller or quantised net, or more cores"),
+    ("train_samples_per_s_bs32", 150e3, True, "per-optimiser-step overhead at batch 32 (i2sl.policy.train)"),
+    ("make_all_seconds", 300.0, False, ""),
+)
+
+
+def targets(res: dict) -> str:
+    """Issue 5's targets against this run's numbers."""
+    out = ["| target | this run | met |", "|---|---|---|"]
+    for key, goal, up, why in TARGETS:
+        v = res.get(key)
+        sign = ">=" if up else "<="
+        met = "not measured" if v is None else ("yes" if (v >= goal if up else v <= goal) else f"no: {why}")
+        out.append(f"| `{key}` {sign} {_n(goal)} | {_n(v)} | {met} |")
+    return "\n".join(out)
+
+
 def markdown(res: dict, profile_dir: Path | None = None) -> str:
     """results.md: the table, the headline keys, the machine, and the loop's profiles if saved."""
     m = res["machine"]
@@ -97,21 +122,24 @@ def markdown(res: dict, profile_dir: Path | None = None) -> str:
         "",
         f"Machine: {m['cores']} cores, {m['cpu']}; Python {m['python']}, numpy {m['numpy']}, torch {m['torch']}, "
         f"pyarrow {m['pyarrow']}; {m['date']}; 1-min load average at the start {m['load_avg_1min_at_start']:.2f}.",
-        f"Every throughput row is the best of {res['repeats']} repeats (collection rows: one run each; the "
-        "machine is shared, other jobs only slow a run down). Torch runs with 1 thread (ours and peers). "
+        f"Every throughput row is the best of {res['repeats']} repeats (the machine is shared: other jobs only "
+        "slow a run down), except the scanned collection rows other than the best E, the iteration-2 row and "
+        "the 24 h budget rows: one run each. Torch runs with 1 thread (ours and peers). "
         "Produced by `make bench` (`i2sl bench`).",
         "",
         table(res),
         "",
         "Headline keys (results.json): " + ", ".join(
-            f"`{k}` = {_n(res[k]) if isinstance(res[k], int | float) else res[k]}"
+            f"`{k}` = {_n(res[k])}"
             for k in ("collect_realtime_factor_7", "vmas_ratio", "rotorpy_ratio", "paper_budget_seconds",
                       "peak_rss_mb_paper", "inference_decisions_per_s", "train_samples_per_s_bs32",
                       "make_all_seconds", "agent_steps_per_s_n1000")) + f" (paper budget with {res['paper_budget_setting']}).",
         "",
+        targets(res),
+        "",
         "Real time factor = simulated swarm-seconds per wall-second (E worlds x simulated time / wall time). "
-        "World rows fly the collection world (random pilot, instant take-off) with the oracle through the flight "
-        "loop: physics 200 Hz, control 10 Hz, sensing, oracle and metrics, nothing written. Collection rows are "
+        "World rows fly the collection world (random pilot, instant take-off, no head start) with the oracle "
+        "through the flight loop: physics 200 Hz, control 10 Hz, sensing, oracle and metrics, nothing written. Collection rows are "
         "`run_collect` in a fresh process (world, expert labels, parquet) with its peak RSS. VMAS: `flocking`, "
         "7 agents, same E; RotorPy: `BatchedMultirotor` with 7 x E vehicles (per 7-quad world).",
     ]

@@ -46,7 +46,7 @@ class Plan:
     peer_steps: int = 50
     rotorpy_steps: int = 10
     repeats: int = 3
-    collect_repeats: int = 1  # a scanned collection takes tens of seconds
+    collect_repeats: int = 1  # runs per scanned E (tens of seconds each); the best E gets `repeats`
     extras: dict = field(default_factory=dict)
 
 
@@ -117,9 +117,15 @@ def run_bench(out: str | Path = "bench", *, quick: bool = False, make_all_file: 
     say("collection loop, iteration 1 (scan of iteration.worlds)")
     scan = [ours.collection(worlds=e, episodes=max(plan.collect_episodes, e), duration_s=plan.collect_duration_s,
                             repeats=plan.collect_repeats) for e in plan.collect_e]
-    rows["collect_1"] = scan
     best = max(scan, key=lambda r: r["realtime_factor"])
     e_best = best["worlds"]
+    if plan.repeats > 1:  # the best E again, so that its row is a best of `repeats` too
+        again = ours.collection(worlds=e_best, episodes=best["episodes"], duration_s=plan.collect_duration_s,
+                                repeats=plan.repeats - 1)
+        peak = max(best["peak_rss_mb"], again["peak_rss_mb"])
+        best = dict(min((best, again), key=lambda r: r["wall_s"]), repeats=plan.repeats, peak_rss_mb=peak)
+        scan = [best if r["worlds"] == e_best else r for r in scan]
+    rows["collect_1"] = scan
     say("collection loop, iteration 2 (learner in the loop)")
     rows["collect_2"] = [ours.collection(worlds=min(e_best, plan.learner_episodes), episodes=plan.learner_episodes,
                                          iteration=2, duration_s=plan.collect_duration_s, repeats=plan.collect_repeats)]

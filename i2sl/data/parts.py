@@ -29,7 +29,9 @@ PARQUET_OPTIONS: dict[str, object] = dict(
     compression_level=3,
     version="2.6",
     data_page_version="1.0",
-    use_dictionary=True,
+    # dictionary pages only for the key and name columns: on float columns they cost 1.6x the
+    # write time and 13 % more bytes (measured on a 303k-row chunk)
+    use_dictionary=["iteration", "episode", "step", "agent", "executed_by", "role", "controller"],
     write_statistics=True,
     write_page_checksum=True,  # lets readers catch a flipped byte in a data page
     store_schema=True,  # keeps fixed_size_list and dictionary types on read

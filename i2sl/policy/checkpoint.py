@@ -16,9 +16,9 @@ from i2sl.errors import UserError
 from i2sl.policy.config import ModelConfig
 from i2sl.policy.features import FeatureLayout
 from i2sl.policy.models import I2SLNet
+from i2sl.policy.paths import MODEL_FILE, model_path  # noqa: F401 - re-exported
 
 CHECKPOINT_FORMAT = "i2sl-checkpoint/1"
-MODEL_FILE = "model.safetensors"
 
 
 def save_checkpoint(path: Path, net: I2SLNet, model_cfg: ModelConfig, meta: dict) -> Path:
@@ -114,8 +114,3 @@ def load_checkpoint(path: Path) -> tuple[I2SLNet, ModelConfig, dict]:
     net.load_state_dict(tensors, strict=True)
     net.eval()
     return net, model_cfg, head["meta"]
-
-
-def model_path(models_dir: str | Path, iteration: int) -> Path:
-    """Where the model of an iteration lives: ``<models>/iter<i>/model.safetensors``."""
-    return Path(models_dir) / f"iter{iteration}" / MODEL_FILE

@@ -152,3 +152,22 @@ def test_sense_links_reads_chosen_agents_and_loses_empty_slots():
     own3 = np.arange(7) == 2  # follower 2 is agent 3: its own slot is invalid in both
     np.testing.assert_array_equal(got[:, ~own3, 1], full[:, ~own3, 3])
     assert (got[..., 2, VALID] == 0).all() and (got[..., 2, RSS] == NOISELESS.sensitivity_dbm).all()
+
+
+def test_world_under_the_cut_off_reads_the_leader_and_the_oracles_neighbours():
+    from i2sl.flocking.config import FlockingConfig
+    from i2sl.rollout.config import LeaderConfig
+    from i2sl.rollout.world import World
+    from i2sl.sim.config import SimConfig, SwarmConfig
+    from i2sl.sim.neighbours import nearest
+
+    k, n = 4, 30
+    world = World.build(sim=SimConfig(), swarm=SwarmConfig(followers=n - 1), flocking=FlockingConfig(max_neighbours=k),
+                        sensor=NOISELESS, leader=LeaderConfig())
+    pos = np.random.default_rng(1).normal(scale=6.0, size=(2, n, 3))
+    got = world.sense(pos, np.random.default_rng(0))  # (E, F, 1 + k, 4)
+    assert got.shape == (2, n - 1, 1 + k, 4)
+    full = sense(NOISELESS, radio_model(NOISELESS), pos, np.random.default_rng(0))  # (E, F, N, 4)
+    nb = nearest(pos[:, 1:], k, world.flocking.r_max_m)
+    ids = np.concatenate([np.zeros((2, n - 1, 1), dtype=np.int64), nb.index + 1], axis=2)
+    np.testing.assert_array_equal(got, np.take_along_axis(full, ids[..., None], axis=2))
