@@ -99,7 +99,8 @@ TARGETS = (
     ("inference_decisions_per_s", 1e6, True, "compute: ~0.24 MFLOP per decision (set model, 5 neighbours) "
      "on one fp32 thread; needs a smaller or quantised net, or more cores"),
     ("train_samples_per_s_bs32", 150e3, True, "per-optimiser-step overhead at batch 32 (i2sl.policy.train)"),
-    ("make_all_seconds", 300.0, False, ""),
+    ("make_all_seconds", 300.0, False, "training: about two thirds of the wall time at ~45k windows/s "
+     "(batch 256, one thread); the rest is 3 x 240 evaluation flights and process start-up"),
 )
 
 
