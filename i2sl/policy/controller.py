@@ -25,24 +25,17 @@ class LearnedController(ReadingsController):
     @torch.inference_mode()
     def command(self, window: ReadingWindow) -> np.ndarray:
         """(E, F, 3) setpoints [m/s], finite and bounded by vmax whatever the readings hold."""
-        r = torch.from_numpy(np.ascontiguousarray(window.readings, dtype=np.float32))  # (E, F, H, N, 4)
-        e, f, h, n, c = r.shape
+        e, f, h, _, c = window.readings.shape  # (E, F, H, N, 4)
         if h != self.history:
             raise ValueError(f"reading window has {h} states, the model needs {self.history}")
-        lead = r[:, :, :, 0, :].reshape(e * f, h, c)
-        idx = torch.from_numpy(_neighbour_columns(f))  # (F, F-1) agent ids
-        nb = r[:, torch.arange(f)[:, None], :, idx, :]  # (F, F-1, E, H, 4) advanced indexing
-        nb = nb.permute(2, 0, 1, 3, 4).reshape(e * f, f - 1, h, c)
+        lead = torch.from_numpy(np.ascontiguousarray(window.leader(), dtype=np.float32)).reshape(e * f, h, c)
+        nb = np.moveaxis(window.neighbours(), 2, 3)  # (E, F, F-1, H, 4), other followers ascending
+        nb = torch.from_numpy(np.ascontiguousarray(nb, dtype=np.float32)).reshape(e * f, f - 1, h, c)
         mig, rey = self.net(lead, nb)
         a = torch.nan_to_num(mig + rey, nan=0.0, posinf=0.0, neginf=0.0)
         norm = a.norm(dim=-1, keepdim=True)
         a = a * torch.clamp(self.vmax / norm.clamp(min=1e-12), max=1.0)
         return a.reshape(e, f, 3).double().numpy()
-
-
-def _neighbour_columns(followers: int) -> np.ndarray:
-    ids = np.arange(1, followers + 1)
-    return np.stack([np.delete(ids, i) for i in range(followers)])
 
 
 def load_learned_controller(cfg, iteration: int, followers: int) -> LearnedController:  # noqa: ANN001
