@@ -53,7 +53,7 @@ def register() -> None:
 def run_shard(cfg: ShardJobConfig) -> dict:
     """Fly ``cfg.collect.shard`` into the staging area (nothing if it is already finished)."""
     from i2sl.workflow.collect import check_collect_inputs
-    from i2sl.workflow.shards import collect_shard, open_staging, read_done, staging_key
+    from i2sl.workflow.shards import collect_shard, shard_staging, staging_key
 
     shard = cfg.collect.shard
     check(shard is not None, "collect.shard", shard, "is required (e.g. collect.shard=0)")
@@ -62,15 +62,15 @@ def run_shard(cfg: ShardJobConfig) -> dict:
           f"must be in [0, collect.shards={cfg.collect.shards})")
     check_collect_inputs(cfg)
     key = staging_key(cfg)
-    staging = open_staging(cfg, key)
-    done = read_done(staging, shard, key)
+    staging = shard_staging(cfg, key)
+    done = staging.read_done(shard)
     if done is None:
-        done = collect_shard(cfg, shard, staging, key)
+        done = collect_shard(cfg, shard, staging.path, key)
         print(f"shard {shard} of {cfg.collect.shards}: episodes {done['episodes'][0]}..{done['episodes'][1] - 1} "
-              f"-> {staging}/shard-{shard:04d} ({done['wall_s']:.1f} s)")
+              f"-> {staging.path}/shard-{shard:04d} ({done['wall_s']:.1f} s)")
     else:
-        print(f"shard {shard} of {cfg.collect.shards}: already finished in {staging}")
-    return {"shard": shard, "staging": str(staging), "episodes": done["episodes"]}
+        print(f"shard {shard} of {cfg.collect.shards}: already finished in {staging.path}")
+    return {"shard": shard, "staging": str(staging.path), "episodes": done["episodes"]}
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="collect_shard")

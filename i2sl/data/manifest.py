@@ -6,8 +6,8 @@ Layout::
     <root>/<name>/v<k>-<hash12>/<table>/part-<nnnnn>.parquet     (own files)
     <root>/<name>/v<k>-<hash12>/<table>/<origin-version>_part-<nnnnn>.parquet -> ../../<origin>/...
     <root>/<name>/.tmp-<uuid>/     (a version being written: invisible to every reader)
-    <root>/<name>/.staging-<key>/  (finished collection shards waiting to be adopted into a
-                                    version; see i2sl.workflow.shards: invisible to every reader)
+    <root>/<name>/.staging-<key>/  (finished shards waiting to be adopted into one version;
+                                    see i2sl.data.staging: invisible to every reader)
     <root>/<name>/.lock            (serialises the choice of k between concurrent writers)
 
 The content hash is ``sha256`` of the text ``"i2sl-dataset <schema_version>\\n"`` followed by one

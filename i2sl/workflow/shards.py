@@ -5,34 +5,22 @@ batch ``b`` draws from ``derive_rng(seed, "collect", i, s, b)``, so a shard's ro
 fixed parquet settings, its bytes) depend only on the config, the seed and ``s``, never on which
 other shards ran, where, or how many at once.
 
-Shards of one collection meet in a staging area that no reader ever lists::
-
-    <datasets>/<name>/.staging-<key>/_key.json           what <key> was computed from
-    <datasets>/<name>/.staging-<key>/.lock               held by a local `i2sl collect` while it runs
-    <datasets>/<name>/.staging-<key>/shard-0003/         finished: samples/, flight/, _done.json
-    <datasets>/<name>/.staging-<key>/.tmp-shard-0003-*/  being written (removed if its writer died)
-
-``<key>`` hashes everything that determines the data (the config without output paths and
-scheduling knobs, the seed, the iteration, the learner's checkpoint bytes, schema and library
-versions, the package's source code). A shard is written under a temporary name, its ``_done.json`` (file list with rows,
-bytes, sha256) is written last, and the directory is renamed to ``shard-<s>``: a shard is either
-complete or absent. :func:`assemble` then adopts every shard's parts, in shard order, into one
-:class:`~i2sl.data.versions.VersionWriter`, so the content hash depends only on the shard layout.
+This module flies a shard and says what its data depends on. Where shards wait, how they are
+published, locked and assembled into one version is the data layer's job
+(:mod:`i2sl.data.staging`): a shard is flown inside :meth:`~i2sl.data.staging.Staging.write_shard`.
+The staging key hashes everything that determines the data (:func:`key_material`: the config
+without output paths and scheduling knobs, the seed, the iteration, the learner's checkpoint
+bytes, schema and library versions, the package's source code).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import hashlib
-import json
 import os
-import shutil
-import socket
 import threading
 import time
-import uuid
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -42,11 +30,9 @@ import pyarrow as pa
 
 from i2sl.config.schema import I2SLConfig
 from i2sl.control.interface import ReadingsController
-from i2sl.data.manifest import file_sha256, fsync_dir, load_manifest, version_dirs
-from i2sl.data.parts import PartWriter
+from i2sl.data.manifest import file_sha256
 from i2sl.data.schema import FLIGHT, SAMPLES, SCHEMA_VERSION, flight_batch, samples_batch
-from i2sl.data.versions import VersionWriter, writer_gone
-from i2sl.errors import UserError
+from i2sl.data.staging import Staging, material_key, staging_lock
 from i2sl.flocking.controllers import OracleController
 from i2sl.rollout.collect import Chunk, collect_batch
 from i2sl.rollout.dagger import DaggerPolicy
@@ -54,11 +40,9 @@ from i2sl.rollout.world import World
 from i2sl.workflow.build import make_controller, world_from_config
 from i2sl.workflow.seeding import derive_rng
 
-STAGING_PREFIX = ".staging-"
-DONE = "_done.json"
-KEY_FILE = "_key.json"
-LOCK = ".lock"
-WRITER = "_writer.json"
+__all__ = ["EXECUTED", "ShardTools", "collect_shard", "code_fingerprint", "key_material", "open_staging",
+           "record_episodes", "shard_job", "shard_ranges", "shard_staging", "staging_key", "staging_lock"]
+
 EXECUTED = ("expert", "learner", "hold", "blend")
 # keys that change where outputs go or how shards are scheduled, never the rows
 _NOT_DATA = ("out", "paths", "evaluate", "report")
@@ -105,85 +89,17 @@ def key_material(cfg: I2SLConfig) -> dict:
 
 def staging_key(cfg: I2SLConfig) -> str:
     """16 hex digits of sha256 over :func:`key_material` (canonical JSON)."""
-    text = json.dumps(key_material(cfg), sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+    return material_key(key_material(cfg))
 
 
-def staging_dir(cfg: I2SLConfig, key: str | None = None) -> Path:
-    """``<datasets>/<name>/.staging-<key>`` of this collection."""
-    return Path(cfg.paths.datasets) / cfg.collect.dataset / f"{STAGING_PREFIX}{key or staging_key(cfg)}"
+def shard_staging(cfg: I2SLConfig, key: str) -> Staging:
+    """The opened staging area of this collection (created with its ``_key.json`` if needed)."""
+    return Staging.of(cfg.paths.datasets, cfg.collect.dataset, key, cfg.collect.shards).open(key_material(cfg))
 
 
 def open_staging(cfg: I2SLConfig, key: str) -> Path:
-    """Create the staging dir (and its ``_key.json``) if needed; its path."""
-    path = staging_dir(cfg, key)
-    path.mkdir(parents=True, exist_ok=True)
-    if not (path / KEY_FILE).is_file():
-        _write_json(path / KEY_FILE, {"key": key, "shards": cfg.collect.shards, **key_material(cfg)})
-    return path
-
-
-@contextmanager
-def staging_lock(staging: Path) -> Iterator[None]:
-    """Hold the staging dir's lock (one local `i2sl collect` per collection at a time)."""
-    import fcntl
-
-    with open(staging / LOCK, "a") as f:
-        try:
-            fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise UserError(f"{staging}: another `i2sl collect` with this config is running; "
-                            "wait for it to finish or stop it") from None
-        try:
-            yield
-        finally:
-            fcntl.flock(f.fileno(), fcntl.LOCK_UN)
-
-
-def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
-        json.dump(data, f, indent=1, sort_keys=True)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def shard_name(shard: int) -> str:
-    """Directory name of a finished shard."""
-    return f"shard-{shard:04d}"
-
-
-def read_done(staging: Path, shard: int, key: str) -> dict | None:
-    """The ``_done.json`` of a finished shard, or None if it is absent or unusable."""
-    path = staging / shard_name(shard)
-    try:
-        done = json.loads((path / DONE).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(done, dict) or done.get("shard") != shard or done.get("key") != key:
-        return None
-    for entries in done.get("tables", {}).values():
-        for e in entries:
-            p = path / e["path"]
-            if not p.is_file() or p.stat().st_size != e["bytes"]:
-                return None
-    return done
-
-
-def finished_shards(staging: Path, shards: int, key: str) -> dict[int, dict]:
-    """``{shard: done marker}`` of every complete shard in ``staging``."""
-    if not staging.is_dir():
-        return {}
-    found = {s: read_done(staging, s, key) for s in range(shards)}
-    return {s: d for s, d in found.items() if d is not None}
-
-
-def clean_dead_writers(staging: Path) -> None:
-    """Remove temporary shard dirs whose writer process is gone (killed) on this host."""
-    for tmp in staging.glob(".tmp-shard-*"):
-        if writer_gone(tmp):
-            shutil.rmtree(tmp, ignore_errors=True)
+    """The directory of :func:`shard_staging`."""
+    return shard_staging(cfg, key).path
 
 
 @dataclass
@@ -210,38 +126,33 @@ def collect_shard(cfg: I2SLConfig, shard: int, staging: Path, key: str, *, tools
     Args:
         cfg: validated collection config.
         shard: shard index in ``[0, collect.shards)``.
-        staging: the collection's staging dir (see :func:`open_staging`).
+        staging: the collection's staging dir (opened: see :func:`shard_staging`).
         key: its staging key (recorded in the marker).
         tools: world and controllers (built from ``cfg`` if None, e.g. in a worker process).
         rrd_dir: shard 0 records its first ``collect.rrd_episodes`` episodes here (None: none).
         on_episodes: called with the number of episodes finished by each batch.
 
     Returns:
-        the shard's ``_done.json`` content.
+        the shard's done marker (``_done.json``: episodes, executed counts, part files).
     """
-    t0 = time.monotonic()
-    tools = tools or ShardTools.build(cfg)
-    it, f = cfg.iteration.index, cfg.swarm.followers
-    beta = cfg.beta.beta(it)
-    first, last = shard_ranges(cfg.iteration.episodes, cfg.collect.shards)[shard]
-    per_batch = max(1, min(cfg.iteration.worlds, last - first))
-    window_steps = max(1, int(round(cfg.beta.window_s * cfg.sim.control_hz)))
-    history = tools.learner.history if tools.learner is not None else cfg.model.history
-    controller = "dagger" if tools.learner is not None else "oracle"
-    counts = np.zeros(4, dtype=np.int64)
-    tmp = staging / f".tmp-{shard_name(shard)}-{uuid.uuid4().hex[:8]}"
-    tmp.mkdir()
-    (tmp / WRITER).write_text(json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
-                                          "started_at": time.time()}))
-    parts = PartWriter(tmp)
-    try:
+    with Staging(staging, key, cfg.collect.shards).write_shard(shard) as out:
+        tools = tools or ShardTools.build(cfg)
+        it, f = cfg.iteration.index, cfg.swarm.followers
+        beta = cfg.beta.beta(it)
+        first, last = shard_ranges(cfg.iteration.episodes, cfg.collect.shards)[shard]
+        per_batch = max(1, min(cfg.iteration.worlds, last - first))
+        window_steps = max(1, int(round(cfg.beta.window_s * cfg.sim.control_hz)))
+        history = tools.learner.history if tools.learner is not None else cfg.model.history
+        controller = "dagger" if tools.learner is not None else "oracle"
+        counts = np.zeros(4, dtype=np.int64)
+
         def write(chunk: Chunk) -> None:
             s = chunk.samples
             counts[:] += np.bincount(s["executed_by"], minlength=4)[:4]
-            parts.write(SAMPLES, samples_batch(f, iteration=it, **s, beta=beta))
+            out.write(SAMPLES, samples_batch(f, iteration=it, **s, beta=beta))
             fl = chunk.flight
-            parts.write(FLIGHT, flight_batch(iteration=it, episode=fl["episode"], step=fl["step"], t=fl["t"], agent=fl["agent"],
-                                             pos=fl["pos"], vel=fl["vel"], cmd=fl["cmd"], controller=controller))
+            out.write(FLIGHT, flight_batch(iteration=it, episode=fl["episode"], step=fl["step"], t=fl["t"], agent=fl["agent"],
+                                           pos=fl["pos"], vel=fl["vel"], cmd=fl["cmd"], controller=controller))
 
         for b, start in enumerate(range(first, last, per_batch)):
             ids = np.arange(start, min(start + per_batch, last))
@@ -258,27 +169,9 @@ def collect_shard(cfg: I2SLConfig, shard: int, staging: Path, key: str, *, tools
                 record_episodes(rrd_dir, kept, ids[:keep], it, cfg.seed)
             if on_episodes is not None:
                 on_episodes(len(ids))
-        tables = parts.close()
-        done = {"key": key, "shard": shard, "shards": cfg.collect.shards, "episodes": [first, last],
-                "executed": counts.tolist(), "host": socket.gethostname(), "pid": os.getpid(),
-                "wall_s": round(time.monotonic() - t0, 3),
-                "tables": {t: [{k: e[k] for k in ("path", "rows", "bytes", "sha256")} for e in info["files"]]
-                           for t, info in tables.items()}}
-        (tmp / WRITER).unlink()
-        _write_json(tmp / DONE, done)  # the marker is the last thing written
-        fsync_dir(tmp)
-        try:
-            os.rename(tmp, staging / shard_name(shard))
-        except OSError:  # another job finished the same shard first: same bytes, keep theirs
-            shutil.rmtree(tmp, ignore_errors=True)
-            if read_done(staging, shard, key) is None:
-                raise
-        fsync_dir(staging)
-        return done
-    except BaseException:
-        parts.abort()
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        out.record(episodes=[first, last], executed=counts.tolist())
+    assert out.done is not None
+    return out.done
 
 
 _WATCHED: list[int] = []  # the parent pid a worker process already watches
@@ -289,7 +182,7 @@ def _exit_with_parent() -> None:
 
     Orphaned loky workers would otherwise finish every shard already queued to them, using
     the CPU for a collection nobody waits for. Their half-written shard dirs are removed by the
-    next run (:func:`clean_dead_writers`).
+    next run (:meth:`i2sl.data.staging.Staging.clean_dead_writers`).
     """
     parent = os.getppid()
     if _WATCHED == [parent]:
@@ -308,50 +201,6 @@ def shard_job(cfg: I2SLConfig, shard: int, staging: Path, key: str, rrd_dir: Pat
     """:func:`collect_shard` in a joblib worker process: builds its own tools, dies with its parent."""
     _exit_with_parent()
     return collect_shard(cfg, shard, staging, key, rrd_dir=rrd_dir)
-
-
-def committed_version(dataset_dir: Path, key: str) -> Path | None:
-    """A committed version already assembled from the staging area ``key``, if any."""
-    for _, _, path in reversed(version_dirs(dataset_dir)):
-        try:
-            if load_manifest(path).get("extra", {}).get("staging_key") == key:
-                return path
-        except UserError:
-            continue
-    return None
-
-
-def assemble(cfg: I2SLConfig, staging: Path, done: dict[int, dict], *, config: dict, code_revision: str,
-             extra: dict) -> str:
-    """Commit one version holding every shard's parts, adopted in shard order; its id.
-
-    Args:
-        cfg: the collection config.
-        staging: the staging dir holding ``shard-<s>`` for every shard.
-        done: ``{shard: marker}`` for all ``collect.shards`` shards.
-        config: resolved config recorded in the manifest.
-        code_revision: code revision recorded in the manifest.
-        extra: other manifest facts.
-    """
-    missing = [s for s in range(cfg.collect.shards) if s not in done]
-    if missing:
-        raise UserError(f"{staging}: shard(s) {missing} of {cfg.collect.shards} are not finished")
-    with VersionWriter(cfg.paths.datasets, cfg.collect.dataset, config=config, seed=cfg.seed,
-                       code_revision=code_revision, extra=extra) as writer:
-        for s in range(cfg.collect.shards):
-            for table in (SAMPLES, FLIGHT):
-                for e in done[s]["tables"].get(table, []):
-                    writer.adopt(table, staging / shard_name(s) / e["path"], sha256=e["sha256"])
-        return writer.commit()
-
-
-def discard_staging(staging: Path) -> None:
-    """Remove a staging area (first renamed to a temp name, so it vanishes in one step)."""
-    if not staging.exists():
-        return
-    gone = staging.parent / f".tmp-{staging.name.lstrip('.')}-{uuid.uuid4().hex[:8]}"
-    os.rename(staging, gone)
-    shutil.rmtree(gone, ignore_errors=True)
 
 
 def record_episodes(rrd_dir: Path, kept: list, ids: np.ndarray, iteration: int, seed: int) -> None:
