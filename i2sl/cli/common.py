@@ -7,13 +7,13 @@ import sys
 import traceback
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-from i2sl.config.compose import load_config, to_yaml
+from i2sl.config.compose import config_groups, expand_sweep, load_config, to_yaml
 from i2sl.config.schema import I2SLConfig
 from i2sl.errors import UserError
 
@@ -22,6 +22,9 @@ console = Console(soft_wrap=True)
 STATE: dict[str, bool] = {"debug": False}
 
 EXIT_USER = 2
+
+ShowCfg = Annotated[bool, typer.Option(
+    "--cfg", help="print the composed, validated config as YAML and exit (writes nothing)")]
 
 
 def fail(message: str) -> None:
@@ -59,14 +62,38 @@ def guarded(fn: Callable[[], Any]) -> Any:
         raise typer.Exit(1) from None
 
 
+def config_help(defaults: list[str] | None = None) -> str:
+    """A command's ``--help`` epilog: every config group and its options, read from conf/ now."""
+    lines = [f"{g}=" + "|".join(f"{o}*" if o == d else o for o in options) for g, options, d in config_groups(defaults)]
+    return "Config groups (GROUP=OPTION; * marks the default; --cfg prints the result):\n\n" + "\n".join(lines)
+
+
+def print_config(overrides: list[str] | None, defaults: list[str] | None = None, *, sweep: bool = False) -> None:
+    """Print the composed, validated config as YAML (one document per sweep point); write nothing."""
+
+    def go() -> None:
+        points = expand_sweep(list(overrides or [])) if sweep else [list(overrides or [])]
+        docs = [(ov, to_yaml(load_config(ov, defaults)[1])) for ov in points]  # validate all first
+        for ov, text in docs:
+            if sweep:
+                typer.echo(f"--- # {' '.join(ov)}")
+            typer.echo(text, nl=False)
+
+    guarded(go)
+
+
 def run_command(command: str, overrides: list[str] | None, body: Callable[[I2SLConfig, str, Any], dict | None],
-                *, defaults: list[str] | None = None) -> dict | None:
+                *, defaults: list[str] | None = None, show_cfg: bool = False) -> dict | None:
     """Compose the config, open a ledger run, call ``body(cfg, config_yaml, run)``, close the run.
 
-    User errors are raised before anything is written, or discard the run record.
+    User errors are raised before anything is written, or discard the run record. With
+    ``show_cfg`` only the composed config is printed (:func:`print_config`).
     """
     from i2sl.ledger.runs import start_run
 
+    if show_cfg:
+        print_config(overrides, defaults)
+        return None
     overrides = list(overrides or [])
 
     def go() -> dict | None:

@@ -16,9 +16,12 @@ import typer  # noqa: E402
 
 from i2sl.cli.common import (
     STATE,
+    ShowCfg,
+    config_help,
     console,
     guarded,
     out_dir,
+    print_config,
     progress_bar,
     revision,
     run_command,
@@ -38,8 +41,8 @@ def _root(debug: Annotated[bool, typer.Option("--debug", help="show tracebacks")
     STATE["debug"] = debug
 
 
-@app.command()
-def zigzag(overrides: Overrides = None) -> None:
+@app.command(epilog=config_help())
+def zigzag(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
     """Fly seeded flights of an experiment (zigzag by default; experiment=square|waypoints|random)."""
     from i2sl.workflow.artifacts import atomic_dir
     from i2sl.workflow.flights import run_flights_command
@@ -56,11 +59,11 @@ def zigzag(overrides: Overrides = None) -> None:
                       f"{m['d_max']:.2f} m, mean leader distance {m['mean_leader_distance_m']:.2f} m")
         console.print(f"output: {final}")
 
-    run_command("zigzag", overrides, body)
+    run_command("zigzag", overrides, body, show_cfg=show_cfg)
 
 
-@app.command()
-def collect(overrides: Overrides = None,
+@app.command(epilog=config_help(["experiment=collect"]))
+def collect(overrides: Overrides = None, show_cfg: ShowCfg = False,
             resume: Annotated[bool, typer.Option("--resume", help="continue an interrupted collection from its finished shards")] = False,
             assemble: Annotated[bool, typer.Option("--assemble", help="fly nothing: commit the shards cluster jobs finished")] = False) -> None:
     """Collect iteration i's episodes under pi_i (DAgger) into a new dataset version."""
@@ -82,11 +85,11 @@ def collect(overrides: Overrides = None,
                       f"beta {r['beta']:.3f}, learner executed {r['executed_share']['learner']:.1%}")
         console.print(f"output: {r['path']}")
 
-    run_command("collect", overrides, body, defaults=["experiment=collect"])
+    run_command("collect", overrides, body, defaults=["experiment=collect"], show_cfg=show_cfg)
 
 
-@app.command()
-def aggregate(overrides: Overrides = None) -> None:
+@app.command(epilog=config_help())
+def aggregate(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
     """E <- E_i + E_{i-1} (eq. 8): a new version referencing both parents' files."""
     from i2sl.workflow.aggregate import run_aggregate
 
@@ -99,11 +102,11 @@ def aggregate(overrides: Overrides = None) -> None:
         console.print(f"aggregated {', '.join(r['parents'])} -> {r['version']} ({r['rows'].get('samples', 0)} samples)")
         console.print(f"output: {r['path']}")
 
-    run_command("aggregate", overrides, body)
+    run_command("aggregate", overrides, body, show_cfg=show_cfg)
 
 
-@app.command()
-def train(overrides: Overrides = None,
+@app.command(epilog=config_help())
+def train(overrides: Overrides = None, show_cfg: ShowCfg = False,
           multirun: Annotated[bool, typer.Option("-m", "--multirun", help="sweep a=1,2 b=x,y (cartesian product)")] = False) -> None:
     """Train F1 and F2 of iteration i on the aggregated dataset (sweeps with -m)."""
     from i2sl.workflow.train import run_train
@@ -121,6 +124,9 @@ def train(overrides: Overrides = None,
         console.print(f"output: {r['checkpoint']}")
         return r
 
+    if show_cfg:
+        print_config(overrides, sweep=multirun)
+        return
     if not multirun:
         run_command("train", overrides, body)
         return
@@ -161,14 +167,14 @@ def _evaluate_body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
     return r
 
 
-@app.command()
-def evaluate(overrides: Overrides = None) -> None:
+@app.command(epilog=config_help())
+def evaluate(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
     """Fly K seeded zigzag/square flights from both spawns: learned vs oracle vs sensor baseline."""
-    run_command("evaluate", overrides, _evaluate_body)
+    run_command("evaluate", overrides, _evaluate_body, show_cfg=show_cfg)
 
 
-@app.command()
-def report(overrides: Overrides = None) -> None:
+@app.command(epilog=config_help())
+def report(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
     """Compare iterations 1..n with the oracle and the baseline: report.md + figures."""
     from i2sl.workflow.artifacts import atomic_dir
     from i2sl.workflow.report import run_report
@@ -183,7 +189,7 @@ def report(overrides: Overrides = None) -> None:
         console.print(f"output: {final / 'report.md'}")
         return r
 
-    run_command("report", overrides, body)
+    run_command("report", overrides, body, show_cfg=show_cfg)
 
 
 @app.command()

@@ -34,6 +34,45 @@ def _group_options(group: str) -> list[str]:
     return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
 
 
+def _option_order(option: str) -> tuple:
+    return (0, int(option), "") if option.isdigit() else (1, 0, option)  # iteration 2 before 10
+
+
+def _defaults_entries(path: Path) -> list[tuple[str, str]]:
+    """``(key, option)`` of the group entries in a yaml file's defaults list (none: [])."""
+    if not path.is_file():
+        return []
+    entries = OmegaConf.to_container(OmegaConf.load(path)).get("defaults", [])  # type: ignore[union-attr]
+    return [(str(k).strip(), str(v)) for e in entries if isinstance(e, dict) for k, v in e.items()]
+
+
+def config_groups(defaults: list[str] | None = None) -> list[tuple[str, list[str], str | None]]:
+    """``(group, options, default option)`` of every config group, read from ``conf/`` now.
+
+    A group is a directory of ``conf/`` holding ``*.yaml`` files; its options are their stems.
+    Groups come in the order of ``conf/config.yaml``'s defaults list (others after, sorted). The
+    default is the choice made there, then a command's ``defaults`` (e.g. ``experiment=collect``),
+    then what the chosen options override (``override /leader: collect_turns``), unless the
+    command chose that group itself.
+    """
+    dirs = {d.name: d for d in CONF_DIR.iterdir() if d.is_dir() and any(d.glob("*.yaml"))}
+    chosen = {k: v for k, v in _defaults_entries(CONF_DIR / "config.yaml") if k in dirs}
+    explicit = {g.lstrip("+~"): o for g, _, o in (d.partition("=") for d in defaults or [])}
+    chosen.update(explicit)
+    for _ in range(len(dirs)):  # an option may override another group's choice (one level per pass)
+        before = dict(chosen)
+        for group, option in before.items():
+            for key, value in _defaults_entries(CONF_DIR / group / f"{option}.yaml"):
+                target = key.removeprefix("override").strip().lstrip("/")
+                if key.startswith("override") and target in dirs and target not in explicit:
+                    chosen[target] = value
+        if chosen == before:
+            break
+    order = [g for g in chosen if g in dirs] + sorted(set(dirs) - set(chosen))
+    return [(g, sorted((p.stem for p in dirs[g].glob("*.yaml")), key=_option_order), chosen.get(g))
+            for g in order]
+
+
 def normalize_overrides(overrides: list[str]) -> list[str]:
     """Quote numeric group choices (``iteration=2`` -> ``iteration='2'``) and check group names.
 
