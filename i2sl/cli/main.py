@@ -152,7 +152,7 @@ def _evaluate_body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
     cells = len(ev.experiments) * len(ev.spawns) * len(ev.controllers)
     with atomic_dir(final) as tmp, progress_bar(f"evaluate iteration {cfg.iteration.index}", cells) as bar:
         task = bar.add_task("cells", total=cells)
-        r = run_evaluate(cfg, config_yaml, tmp, on_progress=lambda _: bar.advance(task))
+        r = run_evaluate(cfg, config_yaml, tmp, on_progress=lambda _: bar.advance(task), shown_as=final)
     run.add_output("evaluation", final)
     run.log_metrics({"learned_meets_bar_all_cells": r["learned_meets_bar_all_cells"], "flights": r["flights"]})
     run.set("cells", r["cells"])
@@ -165,6 +165,29 @@ def _evaluate_body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
 def evaluate(overrides: Overrides = None) -> None:
     """Fly K seeded zigzag/square flights from both spawns: learned vs oracle vs sensor baseline."""
     run_command("evaluate", overrides, _evaluate_body)
+
+
+@app.command()
+def review(run: Annotated[Path, typer.Argument(help="an `i2sl evaluate` output directory, e.g. runs/chain/eval-iter3")],
+           flight: Annotated[str | None, typer.Argument(
+               help="EXPERIMENT-SPAWN:INDEX, e.g. zigzag-line:3 (default: the learned controller's worst flight)")] = None,
+           out: Annotated[Path, typer.Option("--out", "-o", help="the recording to write")] = Path("review.rrd")) -> None:
+    """Fly one evaluation flight again with every controller on its seed: one side-by-side .rrd."""
+    from i2sl.workflow.review import run_review
+
+    def go() -> None:
+        with progress_bar("review", None) as bar:
+            task = bar.add_task("controllers", total=None)
+            r = run_review(run, flight, out, on_progress=lambda _: bar.advance(task))
+        console.print(f"{r['flight']} (seed {r['seed']}, iteration {r['iteration']}): {r['why']}", highlight=False)
+        for name, m in r["controllers"].items():
+            same = "as in metrics.parquet" if m["reproduced"] else "DIFFERS from metrics.parquet (code or model changed?)"
+            console.print(f"  {name:9s} d_min {m['d_min']:.3f} m, d_max {m['d_max']:.3f} m, collisions {m['collisions']:.0f}, "
+                          f"separations {m['separations']:.0f}, ends {m['end_reason']} ({same})", highlight=False)
+        console.print(f"open: rerun {out}   (in a browser: rerun --web-viewer {out})", highlight=False)
+        console.print(f"output: {out}")
+
+    guarded(go)
 
 
 @app.command()

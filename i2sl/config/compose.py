@@ -154,6 +154,25 @@ def expand_sweep(overrides: list[str]) -> list[list[str]]:
     return [list(c) for c in itertools.product(*axes)]
 
 
+def load_saved_config(path: Path) -> I2SLConfig:
+    """The validated config of a ``config.yaml`` an i2sl command saved (see :func:`to_yaml`).
+
+    Keys added to the schema since it was saved take their defaults.
+
+    Raises:
+        ConfigError: the file is not YAML, or holds an unknown key or an invalid value.
+    """
+    register()
+    try:
+        raw = OmegaConf.merge(OmegaConf.structured(I2SLConfig), OmegaConf.load(path))
+    except (OmegaConfBaseException, ValueError) as exc:  # yaml errors are ValueErrors
+        raise ConfigError(f"{path}: {_one_line(exc)}") from None
+    except Exception as exc:  # noqa: BLE001 - e.g. yaml.YAMLError or a file that is not text
+        raise ConfigError(f"{path}: not a readable config ({type(exc).__name__})") from None
+    assert isinstance(raw, DictConfig)
+    return to_config(raw)
+
+
 def to_yaml(cfg: DictConfig) -> str:
     """The resolved config as YAML (saved beside every output)."""
     return OmegaConf.to_yaml(cfg, resolve=True)

@@ -35,6 +35,9 @@ class PathsConfig:
     models: str = "models"  # trained checkpoints, models/iter<i>/
 
 
+RECORD_POLICIES = ("all", "first_and_bad", "none")  # evaluate.record
+
+
 @dataclass(kw_only=True)
 class EvaluateConfig:
     """Evaluation flights (i2sl evaluate)."""
@@ -43,11 +46,14 @@ class EvaluateConfig:
     experiments: list[str] = field(default_factory=lambda: ["zigzag", "square"])  # leader paths flown
     spawns: list[str] = field(default_factory=lambda: ["line", "random"])  # spawn kinds flown
     controllers: list[str] = field(default_factory=lambda: ["learned", "oracle", "inverted"])  # compared
-    rrd: bool = True  # one .rrd per flight
+    rrd: bool = True  # false records no .rrd at all (older spelling of record=none)
+    record: str = "first_and_bad"  # which flights get an .rrd: all | first_and_bad (flight 0 of each cell + every collision/separation) | none
+    readings: bool = False  # also log each follower's reading series in those .rrd files (2.5x the size)
     figures: bool = True  # trajectory and distance figures of the first flight of each cell
 
     def __post_init__(self) -> None:
         check(self.flights >= 1, "evaluate.flights", self.flights, "must be >= 1")
+        check(self.record in RECORD_POLICIES, "evaluate.record", self.record, f"must be one of {RECORD_POLICIES}")
         for c in self.controllers:
             check(c in CONTROLLERS, "evaluate.controllers", c, f"must be among {CONTROLLERS}")
         for s in self.spawns:

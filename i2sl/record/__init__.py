@@ -11,10 +11,11 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from i2sl.record.figures import plot_distances, plot_grid, plot_trajectories
     from i2sl.record.rerun_flight import write_flight_rrd
+    from i2sl.record.rerun_review import write_review_rrd
 
-__all__ = ["plot_distances", "plot_grid", "plot_trajectories", "write_flight_rrd"]
+__all__ = ["plot_distances", "plot_grid", "plot_trajectories", "write_flight_rrd", "write_review_rrd"]
 
-_WHERE = {"write_flight_rrd": "rerun_flight", "plot_trajectories": "figures",
+_WHERE = {"write_flight_rrd": "rerun_flight", "write_review_rrd": "rerun_review", "plot_trajectories": "figures",
           "plot_distances": "figures", "plot_grid": "figures"}
 
 

@@ -11,7 +11,9 @@ Entities (agent names: "leader" = agent 0, "f<k>" = agent k):
 - ``world/trails/<agent>``: static LineStrips3D of the agent's whole alive track [m];
 - ``metrics/<name>``: one scalar series per per-step metric of the log (``STEP_METRICS``);
 - ``readings/f<k>/{rss_dbm,azimuth_rad,elevation_rad}``: N-1 scalar series each, follower k's
-  reading of every other agent (series named after the agent read).
+  reading of every other agent (series named after the agent read); only with ``readings=True``.
+  They are about 55 % of a file (18 float64 series of 6 values per step for 6 followers).
+- ``events``: TextLog lines where a collision or separation starts and where the flight ends.
 Timelines: ``step`` (sequence, control-step index) and ``t`` (duration, time since the end of
 take-off [s]). Only steps where ``log.alive[:, flight]`` is True are written.
 """
@@ -58,7 +60,8 @@ def agent_colours(n: int) -> np.ndarray:
     return np.vstack([TAB10[:1], followers])
 
 
-def write_flight_rrd(path: Path, log: FlightLog, flight: int, *, title: str = "i2sl flight") -> Path:
+def write_flight_rrd(path: Path, log: FlightLog, flight: int, *, title: str = "i2sl flight",
+                     readings: bool = True) -> Path:
     """Write flight ``flight`` of ``log`` to an .rrd file with a default blueprint.
 
     Args:
@@ -67,78 +70,109 @@ def write_flight_rrd(path: Path, log: FlightLog, flight: int, *, title: str = "i
             ``readings`` (T, E, F, N, 4), ``alive`` (T, E) and ``metrics`` (each (T, E)).
         flight: index into the E flights.
         title: recording name shown in the viewer.
+        readings: also log every follower's reading series (more than doubles the file).
 
     Returns:
         ``path``.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     if not 0 <= flight < log.flights:
         raise IndexError(f"flight {flight} out of range for {log.flights} flights")
-    n = log.agents
-    names = agent_names(n)
-    steps = np.flatnonzero(log.alive[:, flight])
-    s = len(steps)
-
-    # A fresh recording id per file: the default id is shared by the whole process, so two
-    # flights written by one process would otherwise merge into one recording in the viewer.
-    rec = rr.RecordingStream("i2sl", recording_id=uuid.uuid4())
-    rec.save(path, default_blueprint=_blueprint(n))
-    rec.send_recording_name(title)
+    rec = open_recording(path, title, _blueprint(log.agents, readings))
     rec.send_property("flight", rr.AnyValues(
         flight=flight, controller=log.controller, seed=int(log.seeds[flight]),
         end_reason=str(log.end_reason[flight]), takeoff_s=float(log.takeoff_s[flight]),
-        steps=s,
+        steps=log.steps_of(flight),
     ))
-
-    pos = np.ascontiguousarray(log.pos[steps, flight], dtype=np.float32)  # (S, N, 3) [m]
-    _log_static_styles(rec, log, n, names, pos)
-    if s > 0:
-        index = [rr.TimeColumn("step", sequence=steps.astype(np.int64)),
-                 rr.TimeColumn("t", duration=np.asarray(log.t, dtype=np.float64)[steps])]
-        _send_world(rec, index, log, flight, steps, pos)
-        _send_metrics(rec, index, log, flight, steps)
-        _send_readings(rec, index, log, flight, steps)
-
-    rec.flush()
-    rec.disconnect()  # closes the file sink and writes the footer, so the file is complete now
+    log_flight(rec, log, flight, readings=readings)
+    close_recording(rec)
     return path
 
 
-def _log_static_styles(rec: rr.RecordingStream, log: FlightLog, n: int, names: list[str],
-                       pos: np.ndarray) -> None:
+def open_recording(path: Path, title: str, blueprint: rrb.Blueprint) -> rr.RecordingStream:
+    """A recording streamed into ``path`` (parents created) with ``blueprint`` as its layout."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # A fresh recording id per file: the default id is shared by the whole process, so two
+    # flights written by one process would otherwise merge into one recording in the viewer.
+    rec = rr.RecordingStream("i2sl", recording_id=uuid.uuid4())
+    rec.save(path, default_blueprint=blueprint)
+    rec.send_recording_name(title)
+    return rec
+
+
+def close_recording(rec: rr.RecordingStream) -> None:
+    """Flush and close the file sink (writes the footer, so the file is complete afterwards)."""
+    rec.flush()
+    rec.disconnect()
+
+
+def log_flight(rec: rr.RecordingStream, log: FlightLog, flight: int, *, prefix: str = "",
+               readings: bool = True, label: str = "",
+               metric_colours: dict[str, np.ndarray] | None = None) -> None:
+    """Log flight ``flight`` of ``log`` into ``rec`` under the entity prefix ``prefix``.
+
+    Args:
+        rec: an open recording.
+        log: the batch of flights (see :func:`write_flight_rrd`).
+        flight: index into the E flights.
+        prefix: entity path prefix, e.g. ``"learned/"`` ("" for the top level).
+        readings: also log the per-follower reading series.
+        label: prepended to every metric series name (e.g. ``"learned "``).
+        metric_colours: colours [RGB uint8] of metric series, overriding ``METRIC_COLOURS``.
+    """
+    n = log.agents
+    steps = np.flatnonzero(log.alive[:, flight])
+    pos = np.ascontiguousarray(log.pos[steps, flight], dtype=np.float32)  # (S, N, 3) [m]
+    colours = METRIC_COLOURS | (metric_colours or {})
+    _log_static_styles(rec, log, n, agent_names(n), pos, prefix, readings, label, colours)
+    if len(steps) == 0:
+        return
+    index = [rr.TimeColumn("step", sequence=steps.astype(np.int64)),
+             rr.TimeColumn("t", duration=np.asarray(log.t, dtype=np.float64)[steps])]
+    _send_world(rec, index, log, flight, steps, pos, prefix)
+    _send_metrics(rec, index, log, flight, steps, prefix)
+    if readings:
+        _send_readings(rec, index, log, flight, steps, prefix)
+    _send_events(rec, log, flight, steps, prefix)
+
+
+def _log_static_styles(rec: rr.RecordingStream, log: FlightLog, n: int, names: list[str], pos: np.ndarray,
+                       prefix: str, readings: bool, label: str, metric_colours: dict[str, np.ndarray]) -> None:
     """Colours, radii, labels, series names and the static trails."""
     colours = agent_colours(n)
-    rec.log("world/agents", rr.Points3D.from_fields(
+    rec.log(f"{prefix}world/agents", rr.Points3D.from_fields(
         radii=np.full(n, AGENT_RADIUS_M, np.float32), colors=colours, labels=names,
         show_labels=True), static=True)
-    rec.log("world/commands", rr.Arrows3D.from_fields(colors=colours), static=True)
+    rec.log(f"{prefix}world/commands", rr.Arrows3D.from_fields(colors=colours), static=True)
     for k in range(n):
         if len(pos) > 1:
-            rec.log(f"world/trails/{names[k]}", rr.LineStrips3D(
+            rec.log(f"{prefix}world/trails/{names[k]}", rr.LineStrips3D(
                 [pos[:, k]], colors=colours[k], radii=0.03 if k == 0 else 0.015), static=True)
     for name in _metric_names(log):
-        rec.log(f"metrics/{name}", rr.SeriesLines(
-            names=name, colors=METRIC_COLOURS.get(name, TAB10[7]),
+        rec.log(f"{prefix}metrics/{name}", rr.SeriesLines(
+            names=label + name, colors=metric_colours.get(name, TAB10[7]),
             widths=2.0 if name in ("d_min", "d_max") else 1.0), static=True)
+    if not readings:
+        return
     f = log.readings.shape[2]
     for i in range(f):
         others = [j for j in range(n) if j != i + 1]
-        for channel, _, prefix in READING_CHANNELS:
-            rec.log(f"readings/f{i + 1}/{channel}", rr.SeriesLines(
-                names=[prefix + names[j] for j in others], colors=colours[others]), static=True)
+        for channel, _, series in READING_CHANNELS:
+            rec.log(f"{prefix}readings/f{i + 1}/{channel}", rr.SeriesLines(
+                names=[series + names[j] for j in others], colors=colours[others]), static=True)
 
 
 def _send_world(rec: rr.RecordingStream, index: list[rr.TimeColumn], log: FlightLog, flight: int,
-                steps: np.ndarray, pos: np.ndarray) -> None:
+                steps: np.ndarray, pos: np.ndarray, prefix: str) -> None:
     """Agent positions and commanded velocities, N instances per step."""
     s, n, _ = pos.shape
     per_step = [n] * s
     flat = pos.reshape(-1, 3)
-    rec.send_columns("world/agents", indexes=index,
+    rec.send_columns(f"{prefix}world/agents", indexes=index,
                      columns=rr.Points3D.columns(positions=flat).partition(per_step))
     cmd = np.asarray(log.cmd[steps, flight], dtype=np.float32).reshape(-1, 3)
-    rec.send_columns("world/commands", indexes=index,
+    rec.send_columns(f"{prefix}world/commands", indexes=index,
                      columns=rr.Arrows3D.columns(origins=flat, vectors=cmd).partition(per_step))
 
 
@@ -149,15 +183,15 @@ def _metric_names(log: FlightLog) -> list[str]:
 
 
 def _send_metrics(rec: rr.RecordingStream, index: list[rr.TimeColumn], log: FlightLog, flight: int,
-                  steps: np.ndarray) -> None:
+                  steps: np.ndarray, prefix: str) -> None:
     """One scalar per step per metric (integer counts are plotted as floats)."""
     for name in _metric_names(log):
         values = np.asarray(log.metrics[name][steps, flight], dtype=np.float64)
-        rec.send_columns(f"metrics/{name}", indexes=index, columns=rr.Scalars.columns(scalars=values))
+        rec.send_columns(f"{prefix}metrics/{name}", indexes=index, columns=rr.Scalars.columns(scalars=values))
 
 
 def _send_readings(rec: rr.RecordingStream, index: list[rr.TimeColumn], log: FlightLog,
-                   flight: int, steps: np.ndarray) -> None:
+                   flight: int, steps: np.ndarray, prefix: str) -> None:
     """Each follower's RSS/azimuth/elevation of the N-1 other agents, N-1 scalars per step.
 
     Lost readings keep the values the sensor layer gives them (sensitivity floor, zero angles)
@@ -170,28 +204,37 @@ def _send_readings(rec: rr.RecordingStream, index: list[rr.TimeColumn], log: Fli
         others = [j for j in range(n) if j != i + 1]
         for channel, c, _ in READING_CHANNELS:
             values = np.ascontiguousarray(r[:, i, others, c], dtype=np.float64).reshape(-1)
-            rec.send_columns(f"readings/f{i + 1}/{channel}", indexes=index,
+            rec.send_columns(f"{prefix}readings/f{i + 1}/{channel}", indexes=index,
                              columns=rr.Scalars.columns(scalars=values).partition(per_step))
 
 
-def _blueprint(n: int) -> rrb.Blueprint:
-    """3-D swarm view on the left; distances, collisions and per-follower readings on the right.
+def _send_events(rec: rr.RecordingStream, log: FlightLog, flight: int, steps: np.ndarray, prefix: str) -> None:
+    """TextLog lines where a collision or a separation starts, and where the flight ends."""
+    rows: list[tuple[int, str, str]] = []  # (step, level, text)
+    for metric, what in (("colliding_pairs", "collision"), ("separated", "separation")):
+        if metric not in log.metrics:
+            continue
+        on = np.asarray(log.metrics[metric][steps, flight]) > 0  # (S,)
+        starts = np.flatnonzero(on & ~np.concatenate([[False], on[:-1]]))
+        for k in starts:
+            count = int(log.metrics[metric][steps[k], flight])
+            rows.append((int(steps[k]), "WARN", f"{what}: {count} follower pair(s)"))
+    reason = str(log.end_reason[flight])
+    rows.append((int(steps[-1]), "INFO" if reason == "time" else "ERROR", f"flight ends: {reason}"))
+    rows.sort()
+    at = np.array([r[0] for r in rows], dtype=np.int64)
+    rec.send_columns(f"{prefix}events", indexes=[
+        rr.TimeColumn("step", sequence=at),
+        rr.TimeColumn("t", duration=np.asarray(log.t, dtype=np.float64)[at])],
+        columns=rr.TextLog.columns(text=[r[2] for r in rows], level=[r[1] for r in rows]))
+
+
+def _blueprint(n: int, readings: bool = True) -> rrb.Blueprint:
+    """3-D swarm view on the left; distances, collisions, events (and readings) on the right.
 
     Views name entities that may be absent (e.g. a metric an older log lacks): the viewer just
     shows nothing for those.
     """
-    followers = [f"f{k}" for k in range(1, n)]
-    reading_tabs = [
-        rrb.Vertical(
-            rrb.TimeSeriesView(name=f"{a} RSS [dBm]", origin=f"/readings/{a}",
-                               contents=f"/readings/{a}/rss_dbm"),
-            rrb.TimeSeriesView(name=f"{a} azimuth / elevation [rad]", origin=f"/readings/{a}",
-                               contents=[f"/readings/{a}/azimuth_rad",
-                                         f"/readings/{a}/elevation_rad"]),
-            name=a,
-        )
-        for a in followers
-    ]
     metrics = [
         rrb.TimeSeriesView(name="distances [m]", origin="/metrics",
                            contents=[f"/metrics/{m}" for m in DISTANCE_METRICS]),
@@ -200,8 +243,12 @@ def _blueprint(n: int) -> rrb.Blueprint:
     ]
     swarm = rrb.TimeSeriesView(name="order / union", origin="/metrics",
                                contents=["/metrics/order", "/metrics/union"])
-    right = rrb.Vertical(*metrics, rrb.Tabs(*reading_tabs, swarm, name="readings"),
-                         row_shares=[2, 1, 3])
+    events = rrb.TextLogView(name="events", origin="/events")
+    tabs = [swarm, events]
+    if readings:
+        tabs = [*(_reading_tab(f"f{k}") for k in range(1, n)), *tabs]
+    right = rrb.Vertical(*metrics, rrb.Tabs(*tabs, name="readings" if readings else "swarm"),
+                         row_shares=[2, 1, 3 if readings else 1])
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(name="swarm", origin="/world", contents="/world/**"),
@@ -210,4 +257,14 @@ def _blueprint(n: int) -> rrb.Blueprint:
         ),
         rrb.TimePanel(timeline="t"),
         collapse_panels=False,
+    )
+
+
+def _reading_tab(a: str) -> rrb.Vertical:
+    """Follower ``a``'s RSS plot above its azimuth / elevation plot."""
+    return rrb.Vertical(
+        rrb.TimeSeriesView(name=f"{a} RSS [dBm]", origin=f"/readings/{a}", contents=f"/readings/{a}/rss_dbm"),
+        rrb.TimeSeriesView(name=f"{a} azimuth / elevation [rad]", origin=f"/readings/{a}",
+                           contents=[f"/readings/{a}/azimuth_rad", f"/readings/{a}/elevation_rad"]),
+        name=a,
     )

@@ -1,7 +1,9 @@
 """`i2sl evaluate iteration=i`: the iteration's controller against the oracle and the sensor baseline.
 
 K seeded flights per cell (experiment x spawn), every controller on the same seeds (so the same
-spawns and sensor-noise streams), one row per flight in ``metrics.parquet``.
+spawns and sensor-noise streams), one row per flight in ``metrics.parquet``. ``evaluate.record``
+chooses which flights get an .rrd (default: the first of each cell and every bad one);
+``summary.md`` lists the worst flights and how to open or regenerate each (``i2sl review``).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from i2sl.rollout.log import FlightLog
 from i2sl.sim.metrics import flight_metrics
 from i2sl.workflow.build import make_controller, world_from_config
 from i2sl.workflow.seeding import derive_rng
+from i2sl.workflow.worst import flights_to_record, is_bad, rrd_path, worst_markdown
 
 PATHS = {"zigzag": {"pilot": "zigzag", "repeats": 3}, "square": {"pilot": "square", "repeats": 2}}
 BAR = 0.25  # the issue's bar: median d_min and d_max within +-25 % of the oracle's
@@ -30,11 +33,29 @@ def cell_config(cfg: I2SLConfig, experiment: str, spawn: str) -> I2SLConfig:
     """The config of one evaluation cell (leader path and spawn replaced)."""
     leader = dataclasses.replace(cfg.leader, **PATHS[experiment])
     exp = ExperimentConfig(name=experiment, flights=cfg.evaluate.flights, tail_s=cfg.experiment.tail_s,
-                           max_duration_s=cfg.experiment.max_duration_s, record=cfg.evaluate.rrd,
+                           max_duration_s=cfg.experiment.max_duration_s, record=record_policy(cfg) != "none",
                            figures=cfg.evaluate.figures)
     swarm = dataclasses.replace(cfg.swarm, spawn=spawn)
     assert isinstance(leader, LeaderConfig)
     return dataclasses.replace(cfg, leader=leader, experiment=exp, swarm=swarm)
+
+
+def fly_cell(cfg: I2SLConfig, experiment: str, spawn: str, controller: str) -> tuple[I2SLConfig, FlightLog]:
+    """Fly one cell's ``evaluate.flights`` flights with ``controller``: the cell config and the log.
+
+    The generator depends only on the root seed and the cell, so every controller (and every
+    later ``i2sl review``) flies the same spawns and sensor-noise streams.
+    """
+    ccfg = cell_config(cfg, experiment, spawn)
+    world = world_from_config(ccfg)
+    ctrl = make_controller(ccfg, world, controller, iteration=cfg.iteration.index)
+    rng = derive_rng(cfg.seed, "evaluate", experiment, spawn)
+    return ccfg, fly_experiment(world, ctrl, ccfg.experiment, rng, cfg.seed)
+
+
+def record_policy(cfg: I2SLConfig) -> str:
+    """``evaluate.record``, with the older ``evaluate.rrd=false`` meaning ``none``."""
+    return cfg.evaluate.record if cfg.evaluate.rrd else "none"
 
 
 def flight_rows(log: FlightLog, dt: float, **keys: object) -> pd.DataFrame:
@@ -90,43 +111,54 @@ def markdown_table(summary: pd.DataFrame) -> str:
 
 
 def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
-                 on_progress: Callable[[str], None] | None = None) -> dict:
-    """Fly every cell for every controller; write metrics.parquet, summary.md, figures, .rrd files."""
+                 on_progress: Callable[[str], None] | None = None, shown_as: Path | None = None) -> dict:
+    """Fly every cell for every controller; write metrics.parquet, summary.md, figures, .rrd files.
+
+    Args:
+        cfg: the config (``evaluate.*`` selects cells, controllers and recordings).
+        config_yaml: saved as config.yaml (``i2sl review`` reads it back).
+        out: the directory written into (may be a temporary one renamed afterwards).
+        on_progress: called with "experiment/spawn/controller" after each cell.
+        shown_as: the directory as the user will find it, in summary.md's paths (default ``out``).
+    """
     from i2sl.record import plot_distances, plot_trajectories, write_flight_rrd
 
     it = cfg.iteration.index
+    policy = record_policy(cfg)
     frames = []
     for exp in cfg.evaluate.experiments:
         for spawn in cfg.evaluate.spawns:
-            ccfg = cell_config(cfg, exp, spawn)
-            world = world_from_config(ccfg)
             for name in cfg.evaluate.controllers:
-                controller = make_controller(ccfg, world, name, iteration=it)
-                rng = derive_rng(cfg.seed, "evaluate", exp, spawn)  # same stream for every controller
-                log = fly_experiment(world, controller, ccfg.experiment, rng, cfg.seed)
-                frames.append(flight_rows(log, cfg.sim.control_dt, iteration=it, controller=name,
-                                          experiment=exp, spawn=spawn, sensor=cfg.sensor.profile))
+                ccfg, log = fly_cell(cfg, exp, spawn, name)
+                rows = flight_rows(log, cfg.sim.control_dt, iteration=it, controller=name,
+                                   experiment=exp, spawn=spawn, sensor=cfg.sensor.profile)
                 cell = out / f"{exp}-{spawn}-{name}"
                 cell.mkdir(parents=True)
-                if cfg.evaluate.rrd:
-                    for e in range(log.flights):
-                        write_flight_rrd(cell / f"flight_{e:03d}.rrd", log, e,
-                                         title=f"iteration {it} {name} {exp} {spawn} flight {e}")
+                recorded = flights_to_record(policy, is_bad(rows).to_numpy())
+                for e in recorded:
+                    write_flight_rrd(out / rrd_path(exp, spawn, name, int(e)), log, int(e),
+                                     title=f"iteration {it} {name} {exp} {spawn} flight {e}",
+                                     readings=cfg.evaluate.readings)
+                rows["rrd"] = ""
+                rows.loc[recorded, "rrd"] = [rrd_path(exp, spawn, name, int(e)) for e in recorded]
+                frames.append(rows)
                 if cfg.evaluate.figures:
                     title = f"iter {it} - {name} - {exp} - {spawn} spawn"
                     plot_trajectories(cell / "trajectory.png", log, 0, title=title)
                     plot_distances(cell / "distances.png", log, 0, title=title,
-                                   collision_m=cfg.sim.collision_distance_m)
+                                   collision_m=ccfg.sim.collision_distance_m)
                 if on_progress is not None:
                     on_progress(f"{exp}/{spawn}/{name}")
     df = pd.concat(frames, ignore_index=True)
     df.to_parquet(out / "metrics.parquet", index=False)
     summary = summarize(df)
     (out / "summary.md").write_text(f"# Evaluation, iteration {it}, sensor {cfg.sensor.profile}\n\n"
-                                    + markdown_table(summary))
+                                    + markdown_table(summary) + "\n"
+                                    + worst_markdown(df, str(shown_as or out)))
     (out / "config.yaml").write_text(config_yaml)
     learned = summary[summary.controller == "learned"]
     result = {"iteration": it, "sensor": cfg.sensor.profile, "flights": int(len(df)),
+              "recorded_flights": int((df.rrd != "").sum()), "bad_flights": int(is_bad(df).sum()),
               "learned_meets_bar_all_cells": bool(len(learned) and learned.meets_bar.all()),
               "cells": json.loads(summary.to_json(orient="records"))}
     (out / "summary.json").write_text(json.dumps(result, indent=2))

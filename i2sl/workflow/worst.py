@@ -1,0 +1,137 @@
+"""Which evaluation flights a reviewer opens: every bad flight and the lowest d_min ones.
+
+A flight is *bad* when it had a collision or a separation (``collisions`` / ``separations`` of
+``metrics.parquet``, see i2sl.sim.metrics). Flights are named ``EXPERIMENT-SPAWN:INDEX`` (e.g.
+``zigzag-line:3``): the cell and the flight's index among the cell's ``evaluate.flights`` parallel
+worlds. Every controller of a cell flies the same index from the same spawn and noise streams, so
+that name is also what ``i2sl review`` takes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from i2sl.errors import UserError
+
+LOWEST = 5  # flights of lowest d_min listed in summary.md, over all controllers
+COLUMNS = ("controller", "experiment", "spawn", "flight", "seed", "d_min", "d_max", "collisions", "separations",
+           "end_reason")
+
+
+def is_bad(df: pd.DataFrame) -> pd.Series:
+    """Per flight row: a collision or a separation happened."""
+    return (df["collisions"] > 0) | (df["separations"] > 0)
+
+
+def flights_to_record(policy: str, bad: np.ndarray) -> np.ndarray:
+    """Indices of one cell's flights (one controller) that get an .rrd under ``evaluate.record``.
+
+    Args:
+        policy: ``all``, ``first_and_bad`` (flight 0 and every bad flight) or ``none``.
+        bad: (E,) bool, flight e had a collision or a separation.
+    """
+    bad = np.asarray(bad, dtype=bool)
+    if policy == "all":
+        return np.arange(len(bad))
+    if policy == "none":
+        return np.zeros(0, dtype=np.int64)
+    keep = bad.copy()
+    keep[:1] = True
+    return np.flatnonzero(keep)
+
+
+def rrd_path(experiment: str, spawn: str, controller: str, flight: int) -> str:
+    """The .rrd of one evaluation flight, relative to the evaluation directory."""
+    return f"{experiment}-{spawn}-{controller}/flight_{flight:03d}.rrd"
+
+
+def flight_name(experiment: str, spawn: str, flight: int) -> str:
+    """``EXPERIMENT-SPAWN:INDEX``, the flight spec of ``i2sl review``."""
+    return f"{experiment}-{spawn}:{flight}"
+
+
+def parse_flight(spec: str, df: pd.DataFrame) -> tuple[str, str, int]:
+    """``zigzag-line:3`` -> ("zigzag", "line", 3), checked against the flights of ``df``.
+
+    Raises:
+        UserError: a malformed spec, an unknown cell or a flight index the cell did not fly.
+    """
+    cell, sep, index = spec.rpartition(":")
+    experiment, dash, spawn = cell.partition("-")
+    if not sep or not dash or not index.isdigit():
+        raise UserError(f"flight {spec!r}: expected EXPERIMENT-SPAWN:INDEX, e.g. zigzag-line:3")
+    cells = sorted({f"{e}-{s}" for e, s in zip(df.experiment, df.spawn, strict=True)})
+    if cell not in cells:
+        raise UserError(f"flight {spec!r}: this evaluation has no cell {cell!r} (cells: {', '.join(cells)})")
+    flights = df[(df.experiment == experiment) & (df.spawn == spawn)].flight
+    k = int(index)
+    if k not in set(flights.tolist()):
+        raise UserError(f"flight {spec!r}: cell {cell} flew flights 0..{int(flights.max())}")
+    return experiment, spawn, k
+
+
+def rank(df: pd.DataFrame) -> pd.DataFrame:
+    """Flights worst first: bad ones (most collisions + separations first), then by d_min."""
+    keyed = df.assign(_bad=is_bad(df).astype(int), _events=df["collisions"] + df["separations"])
+    out = keyed.sort_values(["_bad", "_events", "d_min"], ascending=[False, False, True], kind="stable")
+    return out.drop(columns=["_bad", "_events"])
+
+
+def worst_flight(df: pd.DataFrame, controller: str = "learned") -> pd.Series:
+    """The flight ``i2sl review`` shows by default: ``controller``'s worst, else the worst of all."""
+    mine = df[df.controller == controller]
+    return rank(mine if len(mine) else df).iloc[0]
+
+
+def worst_flights(df: pd.DataFrame, lowest: int = LOWEST) -> pd.DataFrame:
+    """Every bad flight, the ``lowest`` of lowest d_min, and each controller's lowest d_min.
+
+    Returns one row per flight (columns ``COLUMNS``, ``rrd`` if ``df`` has it, and ``why``),
+    worst first as :func:`rank` orders them.
+    """
+    why: dict[int, list[str]] = {}
+    for i, row in df[is_bad(df)].iterrows():
+        why.setdefault(i, []).append(" and ".join(w for w, n in (("collision", row.collisions),
+                                                                  ("separation", row.separations)) if n > 0))
+    for k, i in enumerate(df.sort_values("d_min", kind="stable").index[:lowest]):
+        why.setdefault(i, []).append(f"lowest d_min #{k + 1}")
+    for name, group in df.groupby("controller", sort=False):
+        i = group.d_min.idxmin()
+        if not any(w.startswith("lowest") for w in why.get(i, [])):
+            why.setdefault(i, []).append(f"lowest d_min of {name}")
+    cols = [*COLUMNS, *(["rrd"] if "rrd" in df.columns else [])]
+    picked = rank(df.loc[list(why), cols])
+    return picked.assign(why=["; ".join(why[i]) for i in picked.index]).reset_index(drop=True)
+
+
+def worst_markdown(df: pd.DataFrame, run_dir: str, lowest: int = LOWEST) -> str:
+    """summary.md's section on the worst flights, with where to open each of them.
+
+    Args:
+        df: metrics.parquet's rows (with an ``rrd`` column: path relative to the run, "" if none).
+        run_dir: the evaluation directory as the user will type it (in the commands shown).
+        lowest: how many lowest-d_min flights to list.
+    """
+    worst = worst_flights(df, lowest)
+    bad = int(is_bad(df).sum())
+    lines = [
+        "## Worst flights",
+        "",
+        f"{bad} of {len(df)} flights had a collision or a separation; all of them are listed, with the "
+        f"{lowest} lowest d_min overall and each controller's lowest. `.rrd`: that flight's recording "
+        f"(`rerun PATH`). `review`: flies the flight again with every controller on the same seed into one "
+        f"side-by-side recording (flights are deterministic per seed, so unrecorded ones are regenerated).",
+        "",
+        "| controller | cell | flight | seed | d_min [m] | d_max [m] | collisions | separations | end | why "
+        "| .rrd | review |",
+        "|" + "---|" * 12,
+    ]
+    for r in worst.itertuples(index=False):
+        rrd = getattr(r, "rrd", "")
+        shown = f"`{run_dir}/{rrd}`" if rrd else "not recorded"
+        cmd = f"`i2sl review {run_dir} {flight_name(r.experiment, r.spawn, int(r.flight))}`"
+        lines.append(f"| {r.controller} | {r.experiment}-{r.spawn} | {int(r.flight)} | {int(r.seed)} | {r.d_min:.2f} "
+                     f"| {r.d_max:.2f} | {int(r.collisions)} | {int(r.separations)} | {r.end_reason} | {r.why} "
+                     f"| {shown} | {cmd} |")
+    return "\n".join(lines) + "\n"
