@@ -75,13 +75,17 @@ def write_review_rrd(path: Path, flights: list[tuple[str, FlightLog, int]], *, t
 
 def review_blueprint(names: list[str]) -> rrb.Blueprint:
     """A 3-D view per controller on top; d_min / d_max of all, collisions and events below."""
+    whole = rrb.TimeAxis(view_range=rrb.TimeRange(start=rrb.TimeRangeBoundary.infinite(),
+                                                   end=rrb.TimeRangeBoundary.infinite()))  # the whole flight
     views = [rrb.Spatial3DView(name=name, origin=f"/{name}/world", contents=f"/{name}/world/**")
              for name in names]
     distances = rrb.TimeSeriesView(
         name="d_min (thick) / d_max [m]", origin="/",
-        contents=[*(f"/{n}/metrics/{m}" for n in names for m in ("d_min", "d_max")), "/limits/collision_m"])
+        contents=[*(f"/{n}/metrics/{m}" for n in names for m in ("d_min", "d_max")), "/limits/collision_m"],
+        axis_x=whole, plot_legend=rrb.PlotLegend(corner="RightTop"))
     counts = rrb.TimeSeriesView(name="colliding pairs / separated", origin="/",
-                                contents=[f"/{n}/metrics/{m}" for n in names for m in ("colliding_pairs", "separated")])
+                                contents=[f"/{n}/metrics/{m}" for n in names for m in ("colliding_pairs", "separated")],
+                                axis_x=whole, plot_legend=rrb.PlotLegend(corner="RightTop"))
     events = rrb.TextLogView(name="events", origin="/", contents=[f"/{n}/events" for n in names])
     return rrb.Blueprint(
         rrb.Vertical(
@@ -89,6 +93,9 @@ def review_blueprint(names: list[str]) -> rrb.Blueprint:
             rrb.Horizontal(distances, rrb.Vertical(counts, events), column_shares=[3, 2]),
             row_shares=[3, 2],
         ),
-        rrb.TimePanel(timeline="t"),
-        collapse_panels=False,
+        # the side panels closed so the views get the screen; the time panel shrunk to its scrubber,
+        # paused at the start (click an event to jump to it)
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline="t", state="collapsed", play_state="paused"),
     )

@@ -103,7 +103,7 @@ def run_review(run: Path, spec: str | None, out: Path,
     try:
         write_review_rrd(tmp, flights, title=f"review {run.name} {name} (iteration {cfg.iteration.index})",
                          collision_m=cfg.sim.collision_distance_m,
-                         properties={"run": str(run), "flight": name, "seed": seed,
+                         properties={"run": str(run), "cell": f"{experiment}-{spawn}", "flight": k, "seed": seed,
                                      "iteration": cfg.iteration.index, "controllers": controllers})
         os.replace(tmp, out)
     finally:

@@ -122,3 +122,35 @@ def test_seven_agents_two_thousand_steps_is_fast(tmp_path: Path, make_flight_log
     # a per-step rr.log loop takes several seconds here; columnar writing ~0.05 s
     assert elapsed < 1.0, f"writing took {elapsed:.2f} s"
     assert sum(c.num_rows for c in _temporal_chunks(path)["/world/agents"]) == 2000
+
+
+def test_without_readings_keeps_what_a_reviewer_needs(tmp_path: Path, flight_log) -> None:
+    full = write_flight_rrd(tmp_path / "full.rrd", flight_log, 1)
+    slim = write_flight_rrd(tmp_path / "slim.rrd", flight_log, 1, readings=False)
+    assert _verify(slim).returncode == 0
+    paths = {c.entity_path for c in RrdReader(slim).stream()}
+    assert not any(p.startswith("/readings") for p in paths), sorted(paths)
+    assert {"/world/agents", "/world/commands", "/metrics/d_min", "/metrics/d_max", "/metrics/colliding_pairs",
+            "/events", "/world/trails/leader"} <= paths
+    assert slim.stat().st_size < 0.7 * full.stat().st_size
+
+
+def test_entity_paths_are_plain(rrd_flight1: Path) -> None:
+    # every entity under the documented roots, none with an escaped character (a series label
+    # once leaked into a path as "/az readings/...")
+    paths = {c.entity_path for c in RrdReader(rrd_flight1).stream()}
+    assert {p.split("/")[1] for p in paths} <= {"world", "metrics", "readings", "events", "__properties"}, sorted(paths)
+    assert not any(" " in p or "\\" in p for p in paths)
+
+
+def test_events_mark_the_end_and_collisions(tmp_path: Path, make_flight_log) -> None:
+    log = make_flight_log()
+    log.metrics["colliding_pairs"][:, 1] = 0
+    log.metrics["colliding_pairs"][20:25, 1] = 2  # one collision episode of flight 1
+    path = write_flight_rrd(tmp_path / "ev.rrd", log, 1)
+    (chunk,) = [c for c in RrdReader(path).stream() if c.entity_path == "/events" and not c.is_static]
+    batch = chunk.to_record_batch()
+    text = [t[0] for t in batch.column("TextLog:text").to_pylist()]
+    steps = batch.column("step").to_numpy().tolist()
+    assert text == ["collision: 2 follower pair(s)", "flight ends: collision"]
+    assert steps == [20, int(np.flatnonzero(log.alive[:, 1])[-1])]
