@@ -12,7 +12,7 @@ Entities (agent names: "leader" = agent 0, "f<k>" = agent k):
 - ``metrics/<name>``: one scalar series per per-step metric of the log (``STEP_METRICS``);
 - ``readings/f<k>/{rss_dbm,azimuth_rad,elevation_rad}``: N-1 scalar series each, follower k's
   reading of every other agent (series named after the agent read); only with ``readings=True``.
-  They are about 55 % of a file (18 float64 series of 6 values per step for 6 followers).
+  They are about 60 % of a file (18 float64 series of 6 values per step for 6 followers).
 - ``events``: TextLog lines where a collision or separation starts and where the flight ends.
 Timelines: ``step`` (sequence, control-step index) and ``t`` (duration, time since the end of
 take-off [s]). Only steps where ``log.alive[:, flight]`` is True are written.
