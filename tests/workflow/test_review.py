@@ -151,13 +151,14 @@ def test_review_reflies_the_same_flights(evals: dict, reviewed: dict) -> None:
 
 def test_review_default_is_the_learned_worst_flight(evals: dict, reviewed: dict) -> None:
     df = pd.read_parquet(evals["planted"] / "metrics.parquet")
-    learned = df[df.controller == "learned"]
-    k = int(parse_flight(reviewed["result"]["flight"], df)[2])
-    bad = learned[(learned.collisions > 0) | (learned.separations > 0)]
-    pool = bad if len(bad) else learned
-    assert k in set(pool.flight) and learned.set_index("flight").d_min[k] <= pool.d_min.max()
-    if not len(bad):
-        assert learned.set_index("flight").d_min[k] == learned.d_min.min()
+    learned = df[df.controller == "learned"].assign(events=lambda d: d.collisions + d.separations)
+    bad = learned[learned.events > 0]
+    if len(bad):  # the most collisions + separations, then the lowest d_min among those
+        pool = bad[bad.events == bad.events.max()]
+    else:
+        pool = learned
+    want = pool.loc[pool.d_min.idxmin()]
+    assert reviewed["result"]["flight"] == f"{want.experiment}-{want.spawn}:{want.flight}"
 
 
 def test_review_recording_has_one_swarm_per_controller(reviewed: dict) -> None:
