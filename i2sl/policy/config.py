@@ -9,6 +9,9 @@ from i2sl.errors import check
 ARCHITECTURES = ("paper", "set")
 ACTIVATIONS = ("sigmoid", "relu", "tanh", "silu")
 ANGLE_ENCODINGS = ("raw", "sincos")
+SCHEDULES = ("constant", "cosine")
+PRECISIONS = ("fp32", "bf16")
+DEVICES = ("cpu", "auto", "cuda")
 
 
 @dataclass(kw_only=True)
@@ -49,6 +52,11 @@ class TrainerConfig:
     max_samples: int = 0  # cap on training windows per epoch, drawn afresh each epoch (0 = all)
     label_clip_ms: float = 0.0  # clip the norm of the Reynolds label to this [m/s] (0 = off, the paper)
     threads: int = 0  # torch intra-op threads (0 = leave torch's default)
+    schedule: str = "constant"  # learning rate over the run: "constant" (paper) or "cosine" (warm-up, then decay to 0)
+    warmup_steps: int = 0  # linear warm-up of the cosine schedule [optimiser steps]
+    precision: str = "fp32"  # matmul precision of the forward/backward pass: "fp32" or "bf16" (autocast; weights stay fp32)
+    device: str = "cpu"  # "cpu", "cuda", or "auto" (a GPU where one exists, else the CPU)
+    val_samples: int = 0  # cap on validation windows per epoch, a fixed random subset (0 = all)
 
     def __post_init__(self) -> None:
         check(self.lr > 0, "trainer.lr", self.lr, "must be > 0")
@@ -62,3 +70,8 @@ class TrainerConfig:
         check(self.max_samples >= 0, "trainer.max_samples", self.max_samples, "must be >= 0")
         check(self.label_clip_ms >= 0, "trainer.label_clip_ms", self.label_clip_ms, "must be >= 0")
         check(self.threads >= 0, "trainer.threads", self.threads, "must be >= 0")
+        check(self.schedule in SCHEDULES, "trainer.schedule", self.schedule, f"must be one of {SCHEDULES}")
+        check(self.warmup_steps >= 0, "trainer.warmup_steps", self.warmup_steps, "must be >= 0")
+        check(self.precision in PRECISIONS, "trainer.precision", self.precision, f"must be one of {PRECISIONS}")
+        check(self.device in DEVICES, "trainer.device", self.device, f"must be one of {DEVICES}")
+        check(self.val_samples >= 0, "trainer.val_samples", self.val_samples, "must be >= 0 (0: all)")

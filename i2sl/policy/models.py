@@ -72,6 +72,22 @@ class I2SLNet(nn.Module):
             rey = (per * w[..., None]).sum(dim=1)  # mean over received neighbours (as eq. 2-3 divide by |N_i|)
         return mig, rey
 
+    def heads_kmajor(self, leader: torch.Tensor, neighbours_k: torch.Tensor,
+                     got_k: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """:meth:`heads` with the neighbours first: neighbours_k (K, B, H, C), got_k (K, B).
+
+        The training loop gathers windows straight into this layout (one contiguous gather per
+        batch, no transpose copy); the result equals ``heads`` on the transposed inputs.
+        """
+        b = leader.shape[0]
+        if self.kind == "paper":
+            return self.heads(leader, neighbours_k.transpose(0, 1), got_k.transpose(0, 1))
+        mig = self.f1(leader.reshape(b, -1))
+        k = neighbours_k.shape[0]
+        per = self.f2(neighbours_k.reshape(k * b, -1)).reshape(k, b, -1)  # (K, B, 3)
+        w = got_k.to(per.dtype) / got_k.sum(dim=0, keepdim=True).clamp(min=1).to(per.dtype)  # (K, B)
+        return mig, (per * w[..., None]).sum(dim=0)
+
     def forward(self, leader: torch.Tensor, neighbours: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(migration (B, 3), reynolds (B, 3)) velocities [m/s] from raw readings."""
         return self.heads(self.normalise(leader), self.normalise(neighbours), self.received(neighbours))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -102,24 +103,56 @@ def train_model(data: TrainingData, model_cfg: ModelConfig, trainer_cfg: Trainer
             torch.set_num_threads(threads)
 
 
+def resolve_device(name: str) -> torch.device:
+    """``trainer.device``: "auto" is a CUDA GPU where torch sees one, else the CPU."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        from i2sl.errors import UserError
+
+        raise UserError("trainer.device='cuda': torch sees no CUDA device here (use trainer.device=auto)")
+    return torch.device(name)
+
+
+def lr_factor(step: int, total: int, warmup: int, schedule: str) -> float:
+    """Learning-rate multiplier at optimiser step ``step`` of ``total``.
+
+    ``constant`` is the paper's fixed rate; ``cosine`` warms up linearly over ``warmup`` steps and
+    then follows half a cosine to 0 at ``total`` (Loshchilov & Hutter 2017, SGDR without restarts).
+    """
+    if schedule == "constant":
+        return 1.0
+    if step < warmup:
+        return (step + 1) / warmup
+    span = max(total - warmup, 1)
+    return 0.5 * (1.0 + math.cos(math.pi * min(step - warmup, span) / span))
+
+
 def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # noqa: ANN001
+    device = resolve_device(tc.device)
     widx = torch.from_numpy(window_index(data.iteration, data.episode, data.agent, data.step, layout.history))
     val = split_by_episode(data.iteration, data.episode, tc.val_fraction, rng)
     tr_rows = np.flatnonzero(~val)
     va_rows = np.flatnonzero(val)
+    if tc.val_samples and len(va_rows) > tc.val_samples:  # a fixed subset, the same every epoch
+        va_rows = np.sort(rng.choice(va_rows, tc.val_samples, replace=False))
     lead = torch.from_numpy(np.ascontiguousarray(data.leader, dtype=np.float32))
     nb = torch.from_numpy(np.ascontiguousarray(data.neighbours, dtype=np.float32))
-    y_m = torch.from_numpy(data.label_migration.astype(np.float32))
-    y_r = torch.from_numpy(_clip(data.label_reynolds, tc.label_clip_ms).astype(np.float32))
+    y_m = torch.from_numpy(data.label_migration.astype(np.float32)).to(device)
+    y_r = torch.from_numpy(_clip(data.label_reynolds, tc.label_clip_ms).astype(np.float32)).to(device)
     if init is not None:
         net = copy.deepcopy(init)
     else:
         net = I2SLNet(model_cfg, layout)
         fit_normalisation(net, lead[tr_rows], nb[tr_rows])
     with torch.no_grad():  # encode and standardise every row once; batches only gather
-        e_lead = net.normalise(lead)
-        e_nb = net.normalise(nb)
-        got = (nb[:, :, 3] > 0.5) & torch.isfinite(nb).all(-1)  # (R, K) received, per row
+        e_lead = net.normalise(lead).to(device)  # (R, C)
+        # neighbours first, (K, R, C): a batch's windows gather into (K, B, H, C) in one copy
+        e_nb = net.normalise(nb).transpose(0, 1).contiguous().to(device)
+        got = ((nb[:, :, 3] > 0.5) & torch.isfinite(nb).all(-1)).T.contiguous().to(device)  # (K, R) received
+    del lead, nb
+    widx = widx.to(device)
+    net.to(device)
     # fused: one kernel for all parameters (the per-tensor Adam dominated small-batch steps)
     opt = torch.optim.Adam(net.parameters(), lr=tc.lr, betas=(tc.beta1, tc.beta2), eps=tc.eps, fused=True)
     result = TrainResult(net=net, train_rows=len(tr_rows), val_rows=len(va_rows))
@@ -130,21 +163,28 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
     stale = {"f1": 0, "f2": 0}
     var_r = float(y_r[va_rows].var(dim=0).sum()) if len(va_rows) else 1.0
     tr_t = torch.from_numpy(tr_rows)
+    bs = tc.batch_size
+    per_epoch = min(len(tr_t), tc.max_samples) if tc.max_samples else len(tr_t)
+    batches = (per_epoch + bs - 1) // bs
+    total = batches * tc.max_epochs
+    autocast = torch.autocast(device.type, dtype=torch.bfloat16, enabled=tc.precision == "bf16")
+    step = 0
     for epoch in range(tc.max_epochs):
         net.train()
-        order = tr_t[torch.randperm(len(tr_t))]
-        if tc.max_samples:
-            order = order[: tc.max_samples]
-        bs = tc.batch_size
-        batches = (len(order) + bs - 1) // bs
+        order = tr_t[torch.randperm(len(tr_t))][:per_epoch].to(device)
         for b in range(batches):
+            for group in opt.param_groups:
+                group["lr"] = tc.lr * lr_factor(step, total, tc.warmup_steps, tc.schedule)
             rows = order[b * bs:(b + 1) * bs]
             w = widx[rows]  # (B, H)
-            mig, rey = net.heads(e_lead[w], e_nb[w].transpose(1, 2), got[rows])
-            loss = torch.mean((mig - y_m[rows]) ** 2) * 3 + torch.mean((rey - y_r[rows]) ** 2) * 3
+            with autocast:
+                mig, rey = net.heads_kmajor(e_lead[w], e_nb[:, w], got[:, rows])
+            loss = (torch.mean((mig.float() - y_m[rows]) ** 2) * 3
+                    + torch.mean((rey.float() - y_r[rows]) ** 2) * 3)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
+            step += 1
             if on_batch is not None and b % 256 == 0:
                 on_batch(epoch, b, batches)
         mse_m, mse_r = evaluate_mse(net, e_lead, e_nb, got, widx, y_m, y_r, va_rows if len(va_rows) else tr_rows)
@@ -161,6 +201,7 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
     net.f1.load_state_dict(best["f1"][1])
     net.f2.load_state_dict(best["f2"][1])
     net.eval()
+    net.to("cpu")
     result.val_mse_migration, result.val_mse_reynolds = best["f1"][0], best["f2"][0]
     result.val_loss = result.val_mse_migration + result.val_mse_reynolds
     result.val_nmse_reynolds = result.val_mse_reynolds / max(var_r, 1e-12)
@@ -172,13 +213,16 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
 @torch.no_grad()
 def evaluate_mse(net: I2SLNet, e_lead: torch.Tensor, e_nb: torch.Tensor, got: torch.Tensor, widx: torch.Tensor,
                  y_m: torch.Tensor, y_r: torch.Tensor, rows: np.ndarray, batch: int = 16384) -> tuple[float, float]:
-    """Mean squared error per vector ((m/s)^2, summed over x, y, z) of F1 and F2 on ``rows``."""
+    """Mean squared error per vector ((m/s)^2, summed over x, y, z) of F1 and F2 on ``rows`` (fp32).
+
+    ``e_lead`` (R, C), ``e_nb`` (K, R, C) and ``got`` (K, R) as the training loop holds them.
+    """
     net.eval()
     sm = sr = 0.0
     for b in range(0, len(rows), batch):
-        r = torch.from_numpy(rows[b:b + batch])
+        r = torch.from_numpy(rows[b:b + batch]).to(e_lead.device)
         w = widx[r]
-        mig, rey = net.heads(e_lead[w], e_nb[w].transpose(1, 2), got[r])
+        mig, rey = net.heads_kmajor(e_lead[w], e_nb[:, w], got[:, r])
         sm += float(((mig - y_m[r]) ** 2).sum())
         sr += float(((rey - y_r[r]) ** 2).sum())
     n = max(len(rows), 1)
