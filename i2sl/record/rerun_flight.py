@@ -41,10 +41,11 @@ TAB10 = np.array(
 AGENT_RADIUS_M = 0.25
 READING_CHANNELS = (("rss_dbm", RSS, ""), ("azimuth_rad", AZ, "az "), ("elevation_rad", EL, "el "))
 DISTANCE_METRICS = ("d_min", "d_max", "leader_dist_mean", "leader_dist_max")
-COUNT_METRICS = ("colliding_pairs", "leader_contacts", "separated")
+COUNT_METRICS = ("colliding_pairs", "follower_colliding_pairs", "leader_contacts", "separated")
 # d_min orange and d_max blue as in the paper's distance figures.
 METRIC_COLOURS = {"d_min": TAB10[1], "d_max": TAB10[0], "leader_dist_mean": TAB10[2],
-                  "leader_dist_max": TAB10[7], "colliding_pairs": TAB10[3], "leader_contacts": TAB10[6],
+                  "leader_dist_max": TAB10[7], "colliding_pairs": TAB10[3], "follower_colliding_pairs": TAB10[8],
+                  "leader_contacts": TAB10[6],
                   "separated": TAB10[4],
                   "order": TAB10[5], "union": TAB10[9]}
 

@@ -91,7 +91,8 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
                 on_progress: Callable[[int], None] | None = None) -> FlightEnd:
     """Fly E worlds in lock-step until every flight has ended.
 
-    A flight ends at a collision or separation (if enabled), ``tail_s`` after its leader finished
+    A flight ends at a collision (the leader included unless ``sim.stop_at_leader_contact`` is
+    off) or separation (if enabled), ``tail_s`` after its leader finished
     the path, or at ``max_duration_s``. Ended worlds keep being simulated (cheaper than
     compacting) but are marked not alive.
 
@@ -141,7 +142,9 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
                                readings=readings, executed_by=who, alive=alive.copy(), metrics=m))
         steps += alive
         done_since = np.where((done_since < 0) & pilot.done, k, done_since)
-        collided = (m["colliding_pairs"] > 0) & stop_on_collision
+        # a collision counts the leader (metrics); whether it ends the flight is the world's rule
+        hit = m["colliding_pairs"] if world.sim.stop_at_leader_contact else m["follower_colliding_pairs"]
+        collided = (hit > 0) & stop_on_collision
         separated = (m["separated"] > 0) & stop_on_separation
         reason = np.where(alive & collided, "collision", np.where(alive & separated, "separation", reason))
         alive &= ~(collided | separated) & ~((done_since >= 0) & (k - done_since >= tail_k))

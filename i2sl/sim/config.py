@@ -65,6 +65,9 @@ class SimConfig:
     takeoff_timeout_s: float = 60.0  # give up the climb after this long [s]
     collision_distance_m: float = 0.5  # two centres closer than this collide [m] (about one IRIS width)
     separation_distance_m: float = 30.0  # a follower pair farther than this is separated [m] (paper §2.1)
+    # a follower within collision_distance_m of the leader ends a flight or episode like any collision;
+    # False: only follower pairs end it (the paper's rule; both are still counted in the metrics)
+    stop_at_leader_contact: bool = True
     vehicle: VehicleConfig = field(default_factory=VehicleConfig)
     wind: WindConfig = field(default_factory=WindConfig)
 

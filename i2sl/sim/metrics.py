@@ -2,11 +2,12 @@
 
 Per step (arrays (E,)):
 - ``d_min`` / ``d_max``: min / max distance over follower pairs (leader excluded, eq. 14-15) [m];
-- ``colliding_pairs``: follower pairs whose centres are closer than the collision distance (the
-  leader is excluded as in eq. 14: the paper's oracle does not keep its followers off the leader,
-  see ``leader_contacts``);
-- ``leader_contacts``: followers closer than the collision distance to the leader (reported, not
-  a collision);
+- ``colliding_pairs``: pairs of airframes whose centres are closer than the collision distance,
+  **the leader included** (a follower on the leader crashes as surely as two followers do):
+  ``follower_colliding_pairs + leader_contacts``;
+- ``follower_colliding_pairs``: follower pairs only (the leader excluded as in eq. 14, the
+  paper's count, kept so its numbers stay comparable);
+- ``leader_contacts``: followers closer than the collision distance to the leader;
 - ``separated``: 1 when some follower pair is farther apart than the separation distance;
 - ``leader_dist_mean`` / ``leader_dist_max``: follower-leader distance, mean / max [m];
 - ``order``: SwarmLab order, mean cosine between follower velocities (pairs) in [-1, 1];
@@ -32,7 +33,7 @@ import numpy as np
 
 from i2sl.sim.neighbours import Neighbours, nearest
 
-STEP_METRICS = ("d_min", "d_max", "colliding_pairs", "leader_contacts", "separated", "leader_dist_mean",
+STEP_METRICS = ("d_min", "d_max", "colliding_pairs", "follower_colliding_pairs", "leader_contacts", "separated", "leader_dist_mean",
                 "leader_dist_max", "order", "union")
 EXACT_MAX_FOLLOWERS = 64  # above this many followers, pair metrics use the k-nearest structure
 METRIC_NEIGHBOURS = 8  # k of that structure when the caller does not pass one
@@ -175,11 +176,13 @@ def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separatio
         out = _pairs_nearest(fol, nb, collision_m, separation_m)
     to_leader = fol - pos[:, :1]
     lead = np.sqrt(np.einsum("efc,efc->ef", to_leader, to_leader))  # (E, F)
+    contacts = (lead < collision_m).sum(axis=-1)  # (E,) followers on the leader
     return {
         "d_min": out["d_min"],
         "d_max": out["d_max"],
-        "colliding_pairs": out["colliding_pairs"],
-        "leader_contacts": (lead < collision_m).sum(axis=-1),
+        "colliding_pairs": out["colliding_pairs"] + contacts,
+        "follower_colliding_pairs": out["colliding_pairs"],
+        "leader_contacts": contacts,
         "separated": out["separated"],
         "leader_dist_mean": lead.mean(axis=-1),
         "leader_dist_max": lead.max(axis=-1),
@@ -197,26 +200,30 @@ def flight_metrics(step: dict[str, np.ndarray], alive: np.ndarray, dt: float) ->
         dt: control period [s].
 
     Returns:
-        dict of (E,) arrays: ``collisions`` (onsets of a colliding-pair count increase),
+        dict of (E,) arrays: ``collisions`` (onsets of a colliding-pair count increase, the leader
+        included), ``follower_collisions`` (the same over follower pairs only, the paper's count),
         ``leader_contact_steps`` (steps with a follower within the collision distance of the leader),
         ``separations`` (onsets of separation), ``d_min``, ``d_max`` (extremes over the flight),
         ``mean_leader_distance_m``, ``max_leader_distance_m``, ``mean_order``, ``min_union``,
         ``duration_s``.
     """
     a = alive
-    cp = np.where(a, step["colliding_pairs"], 0)
-    prev = np.vstack([np.zeros((1, cp.shape[1]), cp.dtype), cp[:-1]])
-    sep = np.where(a, step["separated"], 0)
-    sprev = np.vstack([np.zeros((1, sep.shape[1]), sep.dtype), sep[:-1]])
+
+    def onsets(count: np.ndarray) -> np.ndarray:  # (E,) increases of a per-step count over the flight
+        c = np.where(a, count, 0)
+        prev = np.vstack([np.zeros((1, c.shape[1]), c.dtype), c[:-1]])
+        return np.maximum(c - prev, 0).sum(axis=0)
+
     steps = np.maximum(a.sum(axis=0), 1)
 
     def masked(x: np.ndarray, fill: float) -> np.ndarray:
         return np.where(a, x, fill)
 
     return {
-        "collisions": np.maximum(cp - prev, 0).sum(axis=0),
+        "collisions": onsets(step["colliding_pairs"]),
+        "follower_collisions": onsets(step["follower_colliding_pairs"]),
         "leader_contact_steps": np.where(a, step["leader_contacts"] > 0, False).sum(axis=0),
-        "separations": np.maximum(sep - sprev, 0).sum(axis=0),
+        "separations": onsets(step["separated"]),
         "d_min": masked(step["d_min"], np.inf).min(axis=0),
         "d_max": masked(step["d_max"], -np.inf).max(axis=0),
         "mean_leader_distance_m": masked(step["leader_dist_mean"], 0.0).sum(axis=0) / steps,

@@ -76,7 +76,8 @@ def summarize(df: pd.DataFrame) -> pd.DataFrame:
     """The iteration table: per controller and cell, flights with collision/separation and medians."""
     g = df.groupby(["controller", "experiment", "spawn"], sort=False)
     out = g.agg(flights=("flight", "size"),
-                collision_flights=("collisions", lambda s: int((s > 0).sum())),
+                collision_flights=("collisions", lambda s: int((s > 0).sum())),  # the leader included
+                follower_collision_flights=("follower_collisions", lambda s: int((s > 0).sum())),  # the paper's count
                 separation_flights=("separations", lambda s: int((s > 0).sum())),
                 median_d_min=("d_min", "median"), median_d_max=("d_max", "median"),
                 mean_leader_distance=("mean_leader_distance_m", "mean")).reset_index()
@@ -99,11 +100,13 @@ def summarize(df: pd.DataFrame) -> pd.DataFrame:
 
 def markdown_table(summary: pd.DataFrame) -> str:
     """summary.md's table."""
-    head = ("| controller | experiment | spawn | flights | with collision | with separation | median d_min [m] "
-            "| median d_max [m] | mean leader dist [m] | d_min vs oracle | d_max vs oracle | bar |")
-    lines = [head, "|" + "---|" * 12]
+    head = ("| controller | experiment | spawn | flights | with collision (leader incl.) | follower pairs only "
+            "| with separation | median d_min [m] | median d_max [m] | mean leader dist [m] | d_min vs oracle "
+            "| d_max vs oracle | bar |")
+    lines = [head, "|" + "---|" * 13]
     for _, r in summary.iterrows():
         lines.append(f"| {r.controller} | {r.experiment} | {r.spawn} | {r.flights} | {r.collision_flights} | "
+                     f"{r.follower_collision_flights} | "
                      f"{r.separation_flights} | {r.median_d_min:.2f} | {r.median_d_max:.2f} | "
                      f"{r.mean_leader_distance:.2f} | {r.d_min_vs_oracle:+.0%} | {r.d_max_vs_oracle:+.0%} | "
                      f"{'yes' if r.meets_bar else 'no'} |")

@@ -24,6 +24,8 @@ def iteration_table(cfg: I2SLConfig, evals: list[pd.DataFrame]) -> pd.DataFrame:
     def pooled(df: pd.DataFrame, label: str, **extra: object) -> dict:
         return {"row": label, **extra, "flights": len(df),
                 "collision_flights": int((df.collisions > 0).sum()),
+                "follower_collision_flights": int((df.follower_collisions > 0).sum())
+                if "follower_collisions" in df else None,
                 "separation_flights": int((df.separations > 0).sum()),
                 "median_d_min": float(df.d_min.median()), "median_d_max": float(df.d_max.median()),
                 "mean_leader_distance": float(df.mean_leader_distance_m.mean())}
@@ -43,7 +45,7 @@ def iteration_table(cfg: I2SLConfig, evals: list[pd.DataFrame]) -> pd.DataFrame:
 
 def _md(df: pd.DataFrame) -> str:
     cols = ["row", "beta", "samples", "val_loss", "val_nmse_f2", "flights", "collision_flights",
-            "separation_flights", "median_d_min", "median_d_max", "mean_leader_distance"]
+            "follower_collision_flights", "separation_flights", "median_d_min", "median_d_max", "mean_leader_distance"]
     head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
     body = ""
     for _, r in df.iterrows():

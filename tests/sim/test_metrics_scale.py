@@ -21,7 +21,9 @@ def _reference(pos, vel, collision_m, separation_m):
     moving = (speed[:, fu[0]] > 1e-3) & (speed[:, fu[1]] > 1e-3)
     order = np.where(moving.any(axis=-1), (cos * moving).sum(-1) / np.maximum(moving.sum(-1), 1), 1.0)
     comps = _components(d[:, 1:, 1:] < separation_m)
-    return {"d_min": fd.min(-1), "d_max": fd.max(-1), "colliding_pairs": (fd < collision_m).sum(-1),
+    return {"d_min": fd.min(-1), "d_max": fd.max(-1),
+            "colliding_pairs": (fd < collision_m).sum(-1) + (lead < collision_m).sum(-1),
+            "follower_colliding_pairs": (fd < collision_m).sum(-1),
             "leader_contacts": (lead < collision_m).sum(-1), "separated": (fd > separation_m).any(-1).astype(np.int64),
             "leader_dist_mean": lead.mean(-1), "leader_dist_max": lead.max(-1), "order": order,
             "union": (f - comps) / max(f - 1, 1)}
@@ -56,7 +58,7 @@ def test_big_swarm_metrics_from_the_nearest_structure(followers):
     pos[1, 1:followers // 2, 0] += 200.0  # world 1: two groups far apart
     vel = rng.normal(size=pos.shape)
     got, want = step_metrics(pos, vel, 0.5, 30.0), _reference(pos, vel, 0.5, 30.0)
-    for key in ("d_min", "colliding_pairs", "leader_contacts", "leader_dist_mean", "leader_dist_max", "order"):
+    for key in ("d_min", "colliding_pairs", "follower_colliding_pairs", "leader_contacts", "leader_dist_mean", "leader_dist_max", "order"):
         np.testing.assert_allclose(got[key], want[key], rtol=1e-9, atol=1e-12, err_msg=key)
     assert (got["d_max"] <= want["d_max"] + 1e-9).all() and (got["d_max"] >= 0.969 * want["d_max"]).all()
     np.testing.assert_array_equal(got["separated"], want["separated"])
