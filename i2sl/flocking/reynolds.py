@@ -1,38 +1,27 @@
-"""The oracle pi*: the leader-follower Reynolds model of the paper, eq. 1-5 (batched).
+"""The paper's expert pi*: the leader-follower Reynolds model, eq. 1-5 (batched).
 
-Every follower is a candidate neighbour of every other (eq. 1, the paper, O(F^2) per world)
-unless ``FlockingConfig.max_neighbours`` = k > 0 is smaller than F - 1: then only its k nearest
-followers within ``r_max_m`` count (a topological neighbourhood, found on a spatial grid by
-:func:`i2sl.sim.neighbours.nearest`, O(F k) per world), which is what lets worlds of hundreds or
-thousands of agents run. The default (0) keeps the paper's model bit for bit.
+    N_i   = {j follower, j != i, |r_ij| < r_max}                               (eq. 1)
+    v_sep = -k_sep / |N_i| sum_{j in N_i} r_ij / |r_ij|^2                       (eq. 2)
+    v_coh =  k_coh / |N_i| sum_{j in N_i} r_ij                                  (eq. 3)
+    v_mig =  k_mig (p_L - p_i) / |p_L - p_i|                                    (eq. 4)
+    v_i   =  (v_sep + v_coh + v_mig) min(1, v_max / |v_sep + v_coh + v_mig|)   (eq. 5)
+
+with r_ij = p_j - p_i. The leader is never a neighbour (eq. 1), so nothing keeps a follower off
+it; and v_sep is divided by |N_i|, so repulsion fades as the swarm grows (see
+:mod:`i2sl.flocking.reynolds_safe`). Every follower is a candidate neighbour of every other
+(O(F^2) per world) unless ``FlockingConfig.max_neighbours`` = k > 0 is smaller than F - 1 (see
+:func:`i2sl.flocking.relative.from_truth`). The default keeps the paper's model bit for bit.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import threading
-from dataclasses import dataclass
-
 import numpy as np
 
 from i2sl.flocking.config import FlockingConfig
+from i2sl.flocking.relative import FlockingCommand, Surroundings, from_truth
 from i2sl.geometry import clamp_norm
-from i2sl.sim.neighbours import nearest
 
-
-@dataclass(frozen=True, slots=True)
-class FlockingCommand:
-    """The oracle's output for every follower.
-
-    Attributes:
-        migration: (E, F, 3) v_mig [m/s] (eq. 4), the F1 label.
-        reynolds: (E, F, 3) v_sep + v_coh [m/s] (eq. 2 + 3), the F2 label, unbounded.
-        command: (E, F, 3) min-norm-bounded sum (eq. 5) [m/s], what the oracle flies.
-    """
-
-    migration: np.ndarray
-    reynolds: np.ndarray
-    command: np.ndarray
+__all__ = ["FlockingCommand", "flocking_command", "migration_term", "reynolds_expert", "reynolds_terms"]
 
 
 def reynolds_terms(cfg: FlockingConfig, rel: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -67,43 +56,21 @@ def migration_term(cfg: FlockingConfig, to_leader: np.ndarray) -> np.ndarray:
     return cfg.k_mig * to_leader / np.maximum(n, 1e-9)
 
 
-_last = threading.local()  # the previous call of this thread: (config values, positions copy, answer)
+def reynolds_expert(cfg: FlockingConfig, s: Surroundings) -> FlockingCommand:
+    """Eq. 1-5 on each follower's surroundings (positions only; velocities are not read)."""
+    rey = reynolds_terms(cfg, s.rel, s.mask)  # (E, F, 3) eq. 2 + 3
+    mig = migration_term(cfg, s.to_leader)  # (E, F, 3) eq. 4
+    return FlockingCommand(migration=mig, reynolds=rey, command=clamp_norm(mig + rey, cfg.vmax_ms))  # eq. 5
 
 
 def flocking_command(cfg: FlockingConfig, pos: np.ndarray) -> FlockingCommand:
-    """The oracle for all followers of all worlds (leader is agent 0, never a neighbour).
+    """The paper's oracle for all followers of all worlds from true positions (leader is agent 0).
 
-    While collecting, the executed expert and the labeller ask for the oracle of the same
-    positions at every step; the answer to the previous call of the thread is reused when the
-    config and the positions are equal (compared by value, so the function stays pure). The
-    returned arrays are read-only.
+    A pure function of its arguments. To fly or label with the configured expert (which may need
+    velocities) use :func:`i2sl.flocking.experts.expert_command`.
 
     Args:
         cfg: gains, bounds and the neighbour cut-off.
         pos: (E, N, 3) true positions [m].
     """
-    key = dataclasses.astuple(cfg)
-    prev = getattr(_last, "value", None)
-    if prev is not None and prev[0] == key and prev[1].shape == pos.shape and np.array_equal(prev[1], pos):
-        return prev[2]
-    out = _flocking_command(cfg, pos)
-    for a in (out.migration, out.reynolds, out.command):
-        a.setflags(write=False)
-    _last.value = (key, np.array(pos, dtype=float), out)
-    return out
-
-
-def _flocking_command(cfg: FlockingConfig, pos: np.ndarray) -> FlockingCommand:
-    fol = pos[:, 1:, :]  # (E, F, 3)
-    f = fol.shape[1]
-    k = cfg.neighbour_cap(f)
-    if k:  # the k nearest followers within r_max_m
-        nb = nearest(fol, k, cfg.r_max_m)
-        rel = fol[np.arange(fol.shape[0])[:, None, None], nb.index] - fol[:, :, None, :]  # (E, F, k, 3)
-        mask = nb.valid
-    else:  # every other follower (eq. 1 as in the paper)
-        rel = fol[:, None, :, :] - fol[:, :, None, :]  # (E, F, F, 3) [e, i, j] = p_j - p_i
-        mask = np.broadcast_to(~np.eye(f, dtype=bool), rel.shape[:3])
-    rey = reynolds_terms(cfg, rel, mask)
-    mig = migration_term(cfg, pos[:, :1, :] - fol)
-    return FlockingCommand(migration=mig, reynolds=rey, command=clamp_norm(mig + rey, cfg.vmax_ms))
+    return reynolds_expert(cfg, from_truth(cfg, pos))

@@ -18,7 +18,7 @@ import numpy as np
 
 from i2sl.control.readings import neighbour_index
 from i2sl.errors import UserError
-from i2sl.flocking.reynolds import flocking_command
+from i2sl.flocking.experts import expert_command
 from i2sl.rollout.flight import FollowerPolicy, StepRecord, run_flights
 from i2sl.rollout.world import World
 from i2sl.sim.spawn import spawn
@@ -102,7 +102,8 @@ class _ChunkSink:
         assert self.flight is not None
         every = live.size == e
         sel = slice(None) if every else live
-        lab = flocking_command(self.world.flocking, rec.pos)  # labels of every visited state (the expert's call)
+        # labels of every visited state: the executed expert's answer when it flew this step, else its call
+        lab = rec.labels if rec.labels is not None else expert_command(self.world.flocking, rec.pos, rec.vel)
         r = rec.readings.reshape(e, f * n, 4)
         s, a, b = self.samples, self.rows, self.rows + live.size * f
         s["episode"][a:b] = np.repeat(self.episode_ids[sel], f)

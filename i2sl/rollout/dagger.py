@@ -10,6 +10,7 @@ import numpy as np
 
 from i2sl.control.interface import ReadingsController, TruthController, TruthView
 from i2sl.control.readings import ReadingWindow
+from i2sl.flocking.relative import FlockingCommand
 
 EXPERT, LEARNER, HOLD, BLEND = 0, 1, 2, 3
 
@@ -36,13 +37,20 @@ class DaggerPolicy:
         self._phase = rng.integers(0, 2 * window_steps, size=worlds)  # (E,) mode="window"
         self._k = 0
 
-    def __call__(self, truth: TruthView, window: ReadingWindow, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """(E, F, 3) executed setpoints [m/s] and (E, F) int8 who flew them."""
-        a_star = self.expert.command(truth)
+    def __call__(self, truth: TruthView, window: ReadingWindow,
+                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, FlockingCommand | None]:
+        """(E, F, 3) executed setpoints [m/s], (E, F) int8 who flew them, and the expert's answer.
+
+        The expert's answer (its F1 / F2 labels of this state) is handed on so the labeller does
+        not ask the expert a second time; None for an expert without ``labels``.
+        """
+        expert_labels = getattr(self.expert, "labels", None)
+        lab = expert_labels(truth) if expert_labels is not None else None
+        a_star = lab.command if lab is not None else self.expert.command(truth)
         e, f, _ = a_star.shape
         self._k += 1
         if self.learner is None or (self.beta >= 1.0 and self.mode != "window"):
-            return a_star, np.full((e, f), EXPERT, dtype=np.int8)
+            return a_star, np.full((e, f), EXPERT, dtype=np.int8), lab
         a_hat = self.learner.command(window)
         if self.mode == "coin":
             use = rng.random((e, f)) < self.beta  # (E, F)
@@ -51,5 +59,5 @@ class DaggerPolicy:
         elif self.mode == "window":
             use = np.broadcast_to(((self._k + self._phase) // self.window_steps % 2 == 0)[:, None], (e, f))
         else:  # blend
-            return self.beta * a_star + (1 - self.beta) * a_hat, np.full((e, f), BLEND, dtype=np.int8)
-        return np.where(use[..., None], a_star, a_hat), np.where(use, EXPERT, LEARNER).astype(np.int8)
+            return self.beta * a_star + (1 - self.beta) * a_hat, np.full((e, f), BLEND, dtype=np.int8), lab
+        return np.where(use[..., None], a_star, a_hat), np.where(use, EXPERT, LEARNER).astype(np.int8), lab

@@ -10,26 +10,36 @@ import numpy as np
 from i2sl.control.interface import ReadingsController, TruthController, TruthView
 from i2sl.control.readings import ReadingWindow
 from i2sl.errors import UserError
+from i2sl.flocking.relative import FlockingCommand
 from i2sl.rollout.dagger import EXPERT, HOLD, LEARNER
 from i2sl.rollout.pilot import make_pilot, pilot_command
 from i2sl.rollout.world import ReadingBuffer, World, take_off
 from i2sl.sim.dynamics import step
 from i2sl.sim.metrics import step_metrics
 
-# A follower policy maps what the world offers to (setpoints (E, F, 3) [m/s], who flew (E, F) codes).
-FollowerPolicy = Callable[[TruthView, ReadingWindow, np.random.Generator], tuple[np.ndarray, np.ndarray]]
+# A follower policy maps what the world offers to (setpoints (E, F, 3) [m/s], who flew (E, F) codes),
+# optionally followed by the expert's full answer of this step when it computed one (the labeller
+# then reuses it instead of asking the expert again).
+Decision = tuple[np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, FlockingCommand | None]
+FollowerPolicy = Callable[[TruthView, ReadingWindow, np.random.Generator], Decision]
 
 
 def controller_policy(controller: TruthController | ReadingsController) -> FollowerPolicy:
     """Wrap a controller as a follower policy; a controller sees only what its type allows."""
     code = EXPERT if isinstance(controller, TruthController) else LEARNER
 
-    def policy(truth: TruthView, window: ReadingWindow, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        if isinstance(controller, TruthController):
+    labels = getattr(controller, "labels", None)  # the oracle's full answer (F1, F2, command)
+
+    def policy(truth: TruthView, window: ReadingWindow, rng: np.random.Generator) -> Decision:
+        lab = None
+        if labels is not None:
+            lab = labels(truth)
+            cmd = lab.command
+        elif isinstance(controller, TruthController):
             cmd = controller.command(truth)
         else:
             cmd = controller.command(window)
-        return cmd, np.full(cmd.shape[:2], code, dtype=np.int8)
+        return cmd, np.full(cmd.shape[:2], code, dtype=np.int8), lab
 
     policy.reads_readings = code == LEARNER  # type: ignore[attr-defined]
     return policy
@@ -55,6 +65,8 @@ class StepRecord:
         executed_by: (E, F) int8 EXPERT / LEARNER / HOLD.
         alive: (E,) bool, the flight is still going at this step.
         metrics: per-step metrics, each (E,).
+        labels: the expert's answer for ``pos`` / ``vel`` if the policy computed it this step
+            (None during the head start, or when no expert flew).
     """
 
     k: int
@@ -66,6 +78,7 @@ class StepRecord:
     executed_by: np.ndarray
     alive: np.ndarray
     metrics: dict[str, np.ndarray]
+    labels: FlockingCommand | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,8 +142,11 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
         pilot, lead_cmd = pilot_command(pilot, state.pos[:, 0, :])
         cmd = np.zeros((e, n, 3))
         cmd[:, 0] = lead_cmd
+        labels = None
         if k >= release_k:
-            fol, who = policy(TruthView(pos=state.pos, vel=state.vel), window, rng)
+            decision = policy(TruthView(pos=state.pos, vel=state.vel), window, rng)
+            fol, who = decision[0], decision[1]
+            labels = decision[2] if len(decision) > 2 else None
             cmd[:, 1:] = fol
         else:  # the leader's head start: followers hover and gather readings
             who = np.full((e, n - 1), HOLD, dtype=np.int8)
@@ -138,7 +154,8 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
                          neighbours=world.neighbours(state.pos))
         if on_step is not None:
             on_step(StepRecord(k=k, t=k * dt, pos=state.pos, vel=state.vel, cmd=cmd,
-                               readings=readings, executed_by=who, alive=alive.copy(), metrics=m))
+                               readings=readings, executed_by=who, alive=alive.copy(), metrics=m,
+                               labels=labels))
         steps += alive
         done_since = np.where((done_since < 0) & pilot.done, k, done_since)
         collided = (m["colliding_pairs"] > 0) & stop_on_collision

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from i2sl.config.schema import I2SLConfig
 from i2sl.control.interface import ReadingsController, TruthController
+from i2sl.control.inverted import InvertedController
 from i2sl.errors import UserError
-from i2sl.flocking.controllers import InvertedReynoldsController, OracleController
+from i2sl.flocking.controllers import OracleController
 from i2sl.rollout.world import World
 
 
@@ -25,7 +26,7 @@ def make_controller(cfg: I2SLConfig, world: World, name: str | None = None,
     if name == "oracle":
         return OracleController(cfg.flocking)
     if name == "inverted":
-        return InvertedReynoldsController(cfg.flocking, world.radio, history=cfg.model.history)
+        return InvertedController(cfg.flocking, world.radio, history=cfg.model.history, dt_s=cfg.sim.control_dt)
     if name == "learned":
         from i2sl.policy.controller import load_learned_controller  # torch only when needed
 

@@ -129,9 +129,10 @@ def test_cut_off_at_or_above_the_swarm_is_the_paper_model_bit_for_bit():
     assert not np.allclose(near.reynolds, paper.reynolds)
 
 
-def test_oracle_reuses_its_answer_for_equal_positions_only():
+def test_oracle_is_pure_no_hidden_cache():
+    # STYLE.md: no hidden state; equal inputs give equal (fresh) answers, other gains other answers
     pos = np.random.default_rng(8).normal(size=(2, 7, 3))
-    a = flocking_command(CFG, pos)
-    assert flocking_command(CFG, pos.copy()) is a
-    assert flocking_command(FlockingConfig(k_sep=3.0), pos) is not a
-    assert not a.command.flags.writeable
+    a, b = flocking_command(CFG, pos), flocking_command(CFG, pos.copy())
+    assert a is not b
+    np.testing.assert_array_equal(a.command, b.command)
+    assert not np.array_equal(flocking_command(FlockingConfig(k_sep=3.0), pos).command, a.command)

@@ -135,6 +135,10 @@ CASES = [
      "iteration 1 has no learner to mix with", None),
     ("output dir exists", ["zigzag", "out=taken"], "out='taken': already exists", existing_out),
     ("verify a missing path", ["verify", "nope"], "nope: no such file or directory", None),
+    ("unknown expert (group)", ["zigzag", "flocking=nope"], "flocking='nope': unknown flocking option", None),
+    ("unknown expert (key)", ["zigzag", "flocking.expert=nope"], "flocking.expert='nope': must be one of", None),
+    ("bad expert parameter", ["zigzag", "flocking=olfati_saber", "flocking.olfati_saber.d_m=0"],
+     "flocking.olfati_saber.d_m=0.0: must be > 0", None),
 ]
 
 

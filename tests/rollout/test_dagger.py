@@ -42,7 +42,8 @@ def fly_policy(policy: DaggerPolicy, steps: int = STEPS, worlds: int = E,
     for _ in range(steps):
         pos = rng.uniform(-5.0, 5.0, (worlds, N, 3))
         truth = TruthView(pos=pos, vel=np.zeros_like(pos))
-        a, who = policy(truth, window, rng)
+        a, who, lab = policy(truth, window, rng)
+        np.testing.assert_array_equal(lab.command, oracle.command(truth))  # the expert's answer, handed on
         acts.append(a)
         codes.append(who)
         stars.append(oracle.command(truth))
