@@ -10,7 +10,7 @@ olfati_saber:
   b: 5.0
   eps: 0.1
   h: 0.2
-  c_alpha_q: 0.3
+  c_alpha_q: 1.0
   c_alpha_p: 0.3
-  c1: 1.6
+  c1: 1.2
   c2: null

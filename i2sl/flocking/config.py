@@ -45,9 +45,9 @@ class OlfatiSaberParams:
     b: float = 5.0  # action-function gain b of phi (paper: 5; a = b is symmetric)
     eps: float = 0.1  # sigma-norm parameter epsilon [1/m] (paper: 0.1)
     h: float = 0.2  # bump-function plateau h (paper: 0.2)
-    c_alpha_q: float = 0.3  # gain c1^alpha of the lattice gradient term [1/s]
+    c_alpha_q: float = 1.0  # gain c1^alpha of the lattice gradient term [1/s]
     c_alpha_p: float = 0.3  # gain c2^alpha of the velocity-consensus term [1]
-    c1: float = 1.6  # gamma-agent position gain c1 [m/s] (sigma_1 saturates at 1 m)
+    c1: float = 1.2  # gamma-agent position gain c1 [m/s] (sigma_1 saturates at 1 m)
     c2: float | None = None  # gamma-agent velocity gain c2 [1]; None: 2 sqrt(c1) (paper)
 
     def __post_init__(self) -> None:

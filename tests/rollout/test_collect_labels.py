@@ -121,3 +121,27 @@ def test_action_is_what_was_flown(collection) -> None:  # noqa: ANN001
     n = int((who != HOLD).sum())
     k = int((who == LEARNER).sum())
     assert abs(k - n * (1 - BETA)) <= 5 * np.sqrt(n * BETA * (1 - BETA))
+
+
+def test_velocity_expert_labels_equal_the_expert_on_logged_state() -> None:
+    """A velocity-reading expert: labels (handed on by the executed expert, or computed in the head
+    start) equal the expert recomputed from the logged positions *and velocities*."""
+    from i2sl.flocking.experts import expert_command
+
+    cfg, _ = load_config(["experiment.max_duration_s=8", "flocking=olfati_saber"], defaults=["experiment=collect"])
+    world = world_from_config(cfg)
+    rng = np.random.default_rng(12)
+    f = cfg.swarm.followers
+    policy = DaggerPolicy(OracleController(cfg.flocking), ConstantLearner(), BETA, "coin", 60, 3, f, rng)
+    chunks: list[Chunk] = []
+    collect_batch(world, policy, np.arange(3), rng, history=5, max_duration_s=8.0, chunk_steps=CHUNK_STEPS,
+                  on_chunk=chunks.append, background=False)
+    s = {k: np.concatenate([c.samples[k] for c in chunks]) for k in chunks[0].samples}
+    fl = {k: np.concatenate([c.flight[k] for c in chunks]) for k in chunks[0].flight}
+    srows, _, _ = by_key(s, f)
+    frows, _, _ = by_key(fl, f + 1)
+    want = expert_command(cfg.flocking, frows["pos"], frows["vel"])
+    np.testing.assert_allclose(srows["label_command"], want.command, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(srows["label_migration"], want.migration, rtol=0, atol=1e-9)
+    assert not np.allclose(want.command, expert_command(cfg.flocking, frows["pos"], 0 * frows["vel"]).command)
+    assert (srows["executed_by"] == HOLD).any() and (srows["executed_by"] == EXPERT).any()
