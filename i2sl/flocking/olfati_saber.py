@@ -19,8 +19,11 @@ h = 0.2, r = 1.2 d, c2 = 2 sqrt(c1); d is scaled from the paper's 7 m to this sw
 
 Two choices for this swarm, both measured (README):
 - The followers take velocity setpoints, so u_i is flown as the setpoint (a kinematic agent);
-  the velocity terms then damp and align instead of accelerating. c1 is larger than the leader
-  speed so that sigma_1 (saturating at 1) can keep up with it.
+  the velocity terms then damp and align instead of accelerating. c1 = 1.2 m/s is larger than
+  the leader speed so that sigma_1 (saturating at 1) can keep up with it; c1^alpha = 1 (the
+  paper's u_i); c2^alpha = 0.3. Measured at F = 20 from the line (closest follower-leader
+  distance): 0.13 m with c2^alpha = 1 and c1 = 1.6, 0.41 m with 0.3 and 1.6, 0.69 m with 0.3
+  and 1.2 (the default).
 - The leader is a physical drone, not a virtual gamma-agent: it is also an alpha-neighbour, so
   the lattice keeps d from it as from any follower (otherwise the gamma term pulls followers
   onto it).

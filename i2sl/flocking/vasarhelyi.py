@@ -15,8 +15,10 @@ with r_ij = |q_j - q_i| and v_ij = |v_i - v_j|. The friction term lets two agent
 velocity by what they could still brake away within their distance (the braking curve D), and
 damps only the excess. Here the self-propulsion points at the leader (the paper's v_flock along
 the own heading has no leader), the leader is an agent j like any other (it repels and aligns),
-and the distances are scaled from robotsim's 25.7 m repulsion range to this swarm (rates scaled
-inversely, speeds kept).
+and the distances are scaled from robotsim's 25.7 m repulsion range to this swarm: r0_rep 2.4 m,
+r0_frict 1 m (about 1/10). The gains were then set by flying it (README): p_rep = p_frict = 2 1/s
+so that the repulsion at contact, p_rep r0_rep = 4.8 m/s, exceeds v_max as robotsim's
+0.4 x 25.7 = 10.3 m/s exceeds its 8 m/s; a_frict and v_frict are robotsim's; C_frict 0.05.
 
 Labels: migration (F1) = self-propulsion + the leader's repulsion and friction; reynolds (F2)
 = the followers' repulsion and friction.
