@@ -192,3 +192,21 @@ def test_unknown_expert_refused():
 
     with pytest.raises(ConfigError, match="flocking.expert='boids'"):
         FlockingConfig(expert="boids")
+
+
+@pytest.mark.parametrize("expert", EXPERTS)
+def test_k_nearest_cut_off_equals_masking_the_full_neighbourhood(expert):
+    from i2sl.flocking.experts import expert_of_surroundings
+    from i2sl.flocking.relative import Surroundings, from_truth
+
+    k = 3
+    pos, vel = _random_swarm(21, worlds=2, agents=10)
+    cut = expert_command(FlockingConfig(expert=expert, max_neighbours=k), pos, vel)
+    full = from_truth(FlockingConfig(expert=expert), pos, vel)  # every other follower, (E, F, F, ...)
+    d = np.linalg.norm(full.rel, axis=-1) + np.where(full.mask, 0.0, np.inf)  # (E, F, F)
+    nearest = np.argsort(d, axis=-1)[..., :k]  # (E, F, k) plain sort, not the grid
+    keep = np.zeros_like(full.mask)
+    np.put_along_axis(keep, nearest, True, axis=-1)
+    want = expert_of_surroundings(FlockingConfig(expert=expert), Surroundings(
+        rel=full.rel, mask=keep, rel_vel=full.rel_vel, to_leader=full.to_leader, leader_vel=full.leader_vel))
+    np.testing.assert_allclose(cut.command, want.command, atol=1e-12)
