@@ -10,6 +10,7 @@ from i2sl.control.interface import ReadingsController, TruthController
 from i2sl.rollout.config import ExperimentConfig
 from i2sl.rollout.flight import StepRecord, controller_policy, run_flights
 from i2sl.rollout.log import FlightLog
+from i2sl.rollout.pilot import head_start_path
 from i2sl.rollout.world import World
 from i2sl.sim.spawn import spawn
 
@@ -38,7 +39,7 @@ def fly_experiment(world: World, controller: TruthController | ReadingsControlle
         on_progress: called with the step index.
     """
     e = exp.flights
-    start, _ = spawn(e, world.swarm, world.sim.takeoff_altitude_m, rng)
+    start, _ = spawn(e, world.swarm, world.sim.takeoff_altitude_m, rng, clear_path_m=head_start_path(world.leader))
     controller.reset(e)
     sink = _Accumulator()
     history = getattr(controller, "history", 5)

@@ -97,6 +97,15 @@ def relative_path(cfg: LeaderConfig, rng: np.random.Generator, worlds: int,
     return np.broadcast_to(wp, (worlds, *wp.shape)).copy()
 
 
+def head_start_path(cfg: LeaderConfig) -> np.ndarray | None:
+    """The leader's displacement (3,) [m] during its head start on a fixed path (zigzag, square);
+    None where the first direction is drawn per flight (random) or read from a file (waypoints)."""
+    if cfg.pilot not in ("zigzag", "square"):
+        return None
+    head = np.asarray(cfg.head_start_direction, dtype=float)
+    return head / np.linalg.norm(head) * cfg.speed_ms * cfg.head_start_s
+
+
 def make_pilot(cfg: LeaderConfig, start: np.ndarray, rng: np.random.Generator) -> Pilot:
     """A pilot for every world.
 

@@ -38,11 +38,21 @@ def grid_spawn(worlds: int, swarm: SwarmConfig, z_m: float) -> np.ndarray:
     return pos
 
 
+def _segment_distance(p: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """Horizontal distances (...,) of points p (..., 2) from the segment from 0 to seg (2,) [m]."""
+    length2 = float(seg @ seg)
+    t = np.clip((p @ seg) / length2, 0.0, 1.0) if length2 > 0 else np.zeros(p.shape[:-1])
+    return np.linalg.norm(p - t[..., None] * seg, axis=-1)
+
+
 def random_spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Generator,
-                 max_tries: int = 200) -> np.ndarray:
+                 max_tries: int = 200, clear_path_m: np.ndarray | None = None) -> np.ndarray:
     """Leader at the origin, followers uniform in a disc around it, no two closer than the gap.
 
     Rejection sampling per world, vectorised over worlds (resamples only the worlds that fail).
+    ``clear_path_m`` (3,) is the leader's displacement during its head start, while the followers
+    still hover: no follower is placed within the gap of that segment, so the leader never flies
+    into a hovering follower (a collision now counts the leader).
 
     Returns:
         (E, N, 3) positions [m].
@@ -62,6 +72,9 @@ def random_spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Gen
         d = np.linalg.norm(cand[:, :, None, :2] - cand[:, None, :, :2], axis=-1)
         d[:, np.arange(n), np.arange(n)] = np.inf
         ok = d.min(axis=(1, 2)) >= swarm.random_min_gap_m
+        if clear_path_m is not None:  # (k, F) distances of followers from the head-start path
+            ok &= (_segment_distance(cand[:, 1:, :2], np.asarray(clear_path_m, float)[:2])
+                   >= swarm.random_min_gap_m).all(axis=1)
         idx = np.flatnonzero(todo)
         pos[idx[ok]] = cand[ok]
         todo[idx[ok]] = False
@@ -71,8 +84,11 @@ def random_spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Gen
     return pos
 
 
-def spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Generator,
+          clear_path_m: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Spawn positions by ``swarm.spawn`` ("line", "random", "mixed" with ``line_share``, or "grid").
+
+    ``clear_path_m``: the leader's head-start displacement (3,) [m] that random spawns keep clear.
 
     Returns:
         positions (E, N, 3) [m] and a bool (E,) marking the worlds that start from the line.
@@ -85,6 +101,6 @@ def spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Generator)
         line = np.zeros(worlds, dtype=bool)
     else:
         line = rng.random(worlds) < swarm.line_share
-    pos = random_spawn(worlds, swarm, z_m, rng)
+    pos = random_spawn(worlds, swarm, z_m, rng, clear_path_m=clear_path_m)
     pos[line] = line_spawn(int(line.sum()), swarm, z_m)
     return pos, line
