@@ -8,6 +8,7 @@ dataclass's ``__post_init__`` rejects out-of-range values once the config is ins
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from hydra.core.config_store import ConfigStore
 
@@ -33,6 +34,11 @@ class PathsConfig:
     runs: str = "runs"  # run ledger and default output directories
     datasets: str = "datasets"  # versioned parquet datasets
     models: str = "models"  # trained checkpoints, models/iter<i>/
+    cache: str = ""  # reference evaluation cells flown once (oracle, inverted; evaluate.cache); "": <runs>/cache
+
+    def cache_dir(self) -> Path:
+        """Where :mod:`i2sl.workflow.evalcache` keeps its entries."""
+        return Path(self.cache) if self.cache else Path(self.runs) / "cache"
 
 
 RECORD_POLICIES = ("all", "first_and_bad", "none")  # evaluate.record
@@ -50,6 +56,7 @@ class EvaluateConfig:
     record: str = "first_and_bad"  # which flights get an .rrd: all | first_and_bad (flight 0 of each cell + every collision/separation) | none
     readings: bool = False  # also log each follower's reading series in those .rrd files (2.5x the size)
     figures: bool = True  # trajectory and distance figures of the first flight of each cell
+    cache: bool = True  # reuse the oracle's and the baseline's cells across iterations (same seed, config, code)
 
     def __post_init__(self) -> None:
         check(self.flights >= 1, "evaluate.flights", self.flights, "must be >= 1")

@@ -57,6 +57,7 @@ class TrainerConfig:
     precision: str = "fp32"  # matmul precision of the forward/backward pass: "fp32" or "bf16" (autocast; weights stay fp32)
     device: str = "cpu"  # "cpu", "cuda", or "auto" (a GPU where one exists, else the CPU)
     val_samples: int = 0  # cap on validation windows per epoch, a fixed random subset (0 = all)
+    warm_max_epochs: int = 0  # epoch cap when warm-starting from the previous iteration's model (0: max_epochs)
 
     def __post_init__(self) -> None:
         check(self.lr > 0, "trainer.lr", self.lr, "must be > 0")
@@ -75,3 +76,8 @@ class TrainerConfig:
         check(self.precision in PRECISIONS, "trainer.precision", self.precision, f"must be one of {PRECISIONS}")
         check(self.device in DEVICES, "trainer.device", self.device, f"must be one of {DEVICES}")
         check(self.val_samples >= 0, "trainer.val_samples", self.val_samples, "must be >= 0 (0: all)")
+        check(self.warm_max_epochs >= 0, "trainer.warm_max_epochs", self.warm_max_epochs, "must be >= 0 (0: max_epochs)")
+
+    def epochs(self, warm: bool) -> int:
+        """Epoch cap of a run: ``warm_max_epochs`` when warm-starting (if set), else ``max_epochs``."""
+        return self.warm_max_epochs if warm and self.warm_max_epochs else self.max_epochs

@@ -21,6 +21,7 @@ from i2sl.rollout.config import ExperimentConfig, LeaderConfig
 from i2sl.rollout.experiment import fly_experiment
 from i2sl.rollout.log import FlightLog
 from i2sl.sim.metrics import flight_metrics
+from i2sl.workflow import evalcache
 from i2sl.workflow.build import make_controller, world_from_config
 from i2sl.workflow.seeding import derive_rng
 from i2sl.workflow.worst import flights_to_record, is_bad, rrd_path, worst_markdown
@@ -132,24 +133,36 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
     for exp in cfg.evaluate.experiments:
         for spawn in cfg.evaluate.spawns:
             for name in cfg.evaluate.controllers:
+                cell = out / f"{exp}-{spawn}-{name}"
+                key = (evalcache.cell_key(cell_config(cfg, exp, spawn), name)
+                       if cfg.evaluate.cache and name in evalcache.CACHED else None)
+                rows = evalcache.load(cfg.paths.cache_dir(), key, cell) if key else None
+                if rows is not None:  # flown before by this code on this config: the same flights
+                    rows["iteration"] = it
+                    frames.append(rows)
+                    if on_progress is not None:
+                        on_progress(f"{exp}/{spawn}/{name}")
+                    continue
                 ccfg, log = fly_cell(cfg, exp, spawn, name)
                 rows = flight_rows(log, cfg.sim.control_dt, iteration=it, controller=name,
                                    experiment=exp, spawn=spawn, sensor=cfg.sensor.profile)
-                cell = out / f"{exp}-{spawn}-{name}"
                 cell.mkdir(parents=True)
                 recorded = flights_to_record(policy, is_bad(rows).to_numpy())
                 for e in recorded:
                     write_flight_rrd(out / rrd_path(exp, spawn, name, int(e)), log, int(e),
-                                     title=f"iteration {it} {name} {exp} {spawn} flight {e}",
+                                     title=f"{name} {exp} {spawn} flight {e}" if key else
+                                     f"iteration {it} {name} {exp} {spawn} flight {e}",
                                      readings=cfg.evaluate.readings)
                 rows["rrd"] = ""
                 rows.loc[recorded, "rrd"] = [rrd_path(exp, spawn, name, int(e)) for e in recorded]
                 frames.append(rows)
                 if cfg.evaluate.figures:
-                    title = f"iter {it} - {name} - {exp} - {spawn} spawn"
+                    title = f"{name} - {exp} - {spawn} spawn" if key else f"iter {it} - {name} - {exp} - {spawn} spawn"
                     plot_trajectories(cell / "trajectory.png", log, 0, title=title)
                     plot_distances(cell / "distances.png", log, 0, title=title,
                                    collision_m=ccfg.sim.collision_distance_m)
+                if key:
+                    evalcache.store(cfg.paths.cache_dir(), key, rows, cell)
                 if on_progress is not None:
                     on_progress(f"{exp}/{spawn}/{name}")
     df = pd.concat(frames, ignore_index=True)

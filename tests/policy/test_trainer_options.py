@@ -100,3 +100,12 @@ def test_device_auto_is_the_cpu_without_a_gpu_and_cuda_is_refused_without_one() 
 def test_bad_trainer_values_are_refused(field: str, value: object) -> None:
     with pytest.raises(UserError, match=f"trainer.{field}"):
         TrainerConfig(**{field: value})
+
+
+def test_a_warm_start_runs_at_most_warm_max_epochs() -> None:
+    data = synthetic()
+    tc = TrainerConfig(lr=3e-3, batch_size=64, max_epochs=5, patience=5, threads=1, warm_max_epochs=2)
+    cold = train_model(data, MODEL, tc, LAYOUT, seed=0)
+    assert len(cold.epochs) == 5
+    warm = train_model(data, MODEL, tc, LAYOUT, seed=0, init=cold.net)
+    assert len(warm.epochs) == 2
