@@ -5,7 +5,7 @@ defaults:
   - sim: default
   - swarm: default
   - sensor: paper
-  - flocking: reynolds
+  - flocking: reynolds_safe
   - leader: default
   - experiment: zigzag
   - iteration: "1"
@@ -13,4 +13,5 @@ defaults:
   - model: set
   - trainer: default
   - scale: small
+  - recipe: default
   - _self_

@@ -1,9 +1,15 @@
-# Adam (0.9, 0.999, 1e-8) and lr 1e-3 as the paper, 80/20 split by episode, early stopping; batch 256
-# instead of the paper's 32 (same quality in our measurements, several times the samples/s:
-# see README). The paper's exact settings: trainer=paper.
-lr: 1.0e-3
+# Adam (0.9, 0.999, 1e-8) as the paper, 80/20 split by episode, early stopping; batch 256 instead of
+# the paper's 32 and a cosine-decayed lr of 2e-3 (the paper: constant 1e-3), 5 epochs of 400k windows
+# from scratch and 2 when warm-starting from the previous iteration (its validation curve is flat
+# after 1-2 epochs), validation on a fixed 64k-window subset: the time budget of `make all`
+# (README, "Training time"). The paper's exact settings: trainer=paper.
+lr: 2.0e-3
+schedule: cosine
+warmup_steps: 100
 batch_size: 256
-max_epochs: 8
+max_epochs: 5
+warm_max_epochs: 2
 patience: 3
 val_fraction: 0.2
+val_samples: 65536
 threads: 1

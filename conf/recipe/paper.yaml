@@ -1,0 +1,8 @@
+# @package _global_
+# The paper's recipe, one override away (`make all OVR=recipe=paper`): the Reynolds expert of eq. 1-5
+# (the leader is no separation neighbour), and flights that only end when two followers collide,
+# as in the paper. Collisions with the leader are still counted in every table (README).
+defaults:
+  - override /flocking: reynolds
+sim:
+  stop_at_leader_contact: false
