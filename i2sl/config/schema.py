@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 from hydra.core.config_store import ConfigStore
 
+from i2sl.control.il4mrc import IL4MRCConfig
 from i2sl.errors import check
 from i2sl.flocking.config import FlockingConfig
 from i2sl.policy.config import ModelConfig, TrainerConfig
@@ -73,7 +74,7 @@ class I2SLConfig:
 
     seed: int = 0  # root seed; every generator is derived from it with SeedSequence.spawn
     out: str | None = None  # output directory of the command (default: runs/<run id>/)
-    controller: str = "oracle"  # follower controller of a flight: "oracle", "learned" or "inverted"
+    controller: str = "oracle"  # follower controller of a flight: "oracle", "learned", "inverted" or "il4mrc"
     sim: SimConfig = field(default_factory=SimConfig)
     swarm: SwarmConfig = field(default_factory=SwarmConfig)
     leader: LeaderConfig = field(default_factory=LeaderConfig)
@@ -85,6 +86,7 @@ class I2SLConfig:
     collect: CollectConfig = field(default_factory=CollectConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
+    il4mrc: IL4MRCConfig = field(default_factory=IL4MRCConfig)
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
     report: ReportConfig = field(default_factory=ReportConfig)

@@ -31,4 +31,9 @@ def make_controller(cfg: I2SLConfig, world: World, name: str | None = None,
 
         it = cfg.iteration.index if iteration is None else iteration
         return load_learned_controller(cfg, it, followers=cfg.swarm.followers)
+    if name == "il4mrc":
+        from i2sl.control.il4mrc import load_il4mrc_controller
+
+        it = cfg.iteration.index if iteration is None else iteration
+        return load_il4mrc_controller(cfg.paths.models, it, world.radio, followers=cfg.swarm.followers)
     raise UserError(f"controller={name!r}: unknown controller")

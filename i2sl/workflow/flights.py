@@ -89,7 +89,7 @@ def write_flight_outputs(out: Path, log: FlightLog, cfg: I2SLConfig, config_yaml
 
     metrics = summarize(log, cfg.sim.control_dt, cfg.seed)
     (out / "config.yaml").write_text(config_yaml)
-    it = cfg.iteration.index if log.controller == "learned" else 0
+    it = cfg.iteration.index if log.controller in ("learned", "il4mrc") else 0
     pq.write_table(flight_table(log, iteration=it), out / "flight.parquet", compression="zstd")
     if rrd:
         for e in range(log.flights):

@@ -75,4 +75,6 @@ def run_train(cfg: I2SLConfig, config: dict, on_batch: Callable[[int, int, int],
                "followers": followers}
     save_checkpoint(out, result.net, cfg.model, {**summary, "config": config})
     (out.parent / "train.json").write_text(json.dumps({**summary, "epochs": result.epochs}, indent=2))
-    return {**summary, "checkpoint": str(out)}
+    from i2sl.workflow.il4mrc import fit_iteration_il4mrc
+
+    return {**summary, "checkpoint": str(out), **fit_iteration_il4mrc(cfg, path)}
