@@ -213,6 +213,20 @@ def test_train_writes_a_loadable_checkpoint(chain: dict) -> None:
     assert summary["dataset_version"] == chain["aggregate1"]["version"]
 
 
+def test_train_also_fits_il4mrc_next_to_the_checkpoint(chain: dict) -> None:
+    from i2sl.control.il4mrc import ACTION_NAMES, load_il4mrc
+
+    t = chain["train1"]
+    path = Path(t["il4mrc"])
+    assert path == Path(t["checkpoint"]).parent / "il4mrc.npz"
+    model = load_il4mrc(path)
+    assert model.followers == 6 and model.refs.shape == (len(model.actions), 24)
+    assert set(np.unique(model.actions)) <= set(range(len(ACTION_NAMES)))
+    assert sum(t["il4mrc_label_counts"].values()) == len(model.refs) < t["samples"]
+    assert 0.0 <= t["il4mrc_val_accuracy"] <= 1.0
+    assert model.meta["dataset_version"] == chain["aggregate1"]["version"]
+
+
 def test_aggregated_flight_rows_say_where_they_came_from(chain: dict) -> None:
     fl = read(chain["aggregate2"]["path"], FLIGHT)
     key = [c for c in ("iteration", "episode", "step", "agent") if c in fl.column_names]
