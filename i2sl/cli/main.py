@@ -119,6 +119,9 @@ def train(overrides: Overrides = None,
                       f"(F1 {r['val_mse_migration']:.5f}, F2 {r['val_mse_reynolds']:.5f}, F2 nMSE "
                       f"{r['val_nmse_reynolds']:.4f}) at epoch {r['best_epoch']}")
         console.print(f"output: {r['checkpoint']}")
+        acc = r["il4mrc_val_accuracy"]
+        console.print(f"IL4MRC baseline: {r['il4mrc_refs']} reference rows, held-out vote accuracy "
+                      f"{'n/a' if acc is None else f'{acc:.3f}'}: {r['il4mrc']}")
         return r
 
     if not multirun:
