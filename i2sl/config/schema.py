@@ -43,7 +43,7 @@ class EvaluateConfig:
     flights: int = 20  # seeded flights per (experiment, spawn) cell
     experiments: list[str] = field(default_factory=lambda: ["zigzag", "square"])  # leader paths flown
     spawns: list[str] = field(default_factory=lambda: ["line", "random"])  # spawn kinds flown
-    controllers: list[str] = field(default_factory=lambda: ["learned", "oracle", "inverted"])  # compared
+    controllers: list[str] = field(default_factory=lambda: ["learned", "oracle", "inverted", "il4mrc"])  # compared
     rrd: bool = True  # one .rrd per flight
     figures: bool = True  # trajectory and distance figures of the first flight of each cell
 

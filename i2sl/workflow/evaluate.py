@@ -95,6 +95,10 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
     from i2sl.record import plot_distances, plot_trajectories, write_flight_rrd
 
     it = cfg.iteration.index
+    for exp, spawn in [(e, s) for e in cfg.evaluate.experiments for s in cfg.evaluate.spawns][:1]:
+        first = cell_config(cfg, exp, spawn)
+        for name in cfg.evaluate.controllers:  # a missing or mismatched model fails before any flight
+            make_controller(first, world_from_config(first), name, iteration=it)
     frames = []
     for exp in cfg.evaluate.experiments:
         for spawn in cfg.evaluate.spawns:

@@ -162,6 +162,7 @@ def tiny_model(cwd: Path) -> None:
     (["evaluate", "il4mrc.speed_ms=-1"], "il4mrc.speed_ms=-1.0: must be > 0", None),
     (["train", "iteration=1", "il4mrc.max_refs=3"], "il4mrc.max_refs=3: must be >= il4mrc.k", None),
     (["zigzag", "controller=il4mrc"], "no IL4MRC model for iteration 1", None),
+    (["evaluate", "iteration=2", "evaluate.controllers=[oracle,il4mrc]"], "no IL4MRC model for iteration 2", None),
     (["zigzag", "controller=il4mrc", "swarm.followers=4"], "fitted for 6 followers", tiny_model),
     (["zigzag", "controller=il4mrc"], "not a readable IL4MRC model",
      lambda cwd: (cwd / "models" / "iter1").mkdir(parents=True) or (cwd / "models" / "iter1" / "il4mrc.npz").write_text("x")),

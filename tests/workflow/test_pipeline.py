@@ -243,9 +243,9 @@ def test_evaluate_flies_every_controller_on_the_same_seeds(chain: dict, tmp_path
                           "experiment.max_duration_s=15", "sim.takeoff=instant"])
     r = run_evaluate(cfg, "config: test\n", tmp_path)
     df = pd.read_parquet(tmp_path / "metrics.parquet")
-    assert sorted(df.controller) == ["inverted", "learned", "oracle"]
+    assert sorted(df.controller) == ["il4mrc", "inverted", "learned", "oracle"]
     assert df.seed.nunique() == 1 and (df.iteration == 1).all()
-    assert r["flights"] == 3 and isinstance(r["learned_meets_bar_all_cells"], bool)
+    assert r["flights"] == 4 and isinstance(r["learned_meets_bar_all_cells"], bool)
     oracle = next(c for c in r["cells"] if c["controller"] == "oracle")
     assert oracle["d_min_vs_oracle"] == 0.0 and oracle["d_max_vs_oracle"] == 0.0
     assert "| learned | zigzag | random |" in (tmp_path / "summary.md").read_text()
