@@ -12,6 +12,7 @@ from pathlib import Path
 
 from hydra.core.config_store import ConfigStore
 
+from i2sl.control.il4mrc import IL4MRCConfig
 from i2sl.errors import check
 from i2sl.flocking.config import FlockingConfig
 from i2sl.policy.config import ModelConfig, TrainerConfig
@@ -51,7 +52,7 @@ class EvaluateConfig:
     flights: int = 20  # seeded flights per (experiment, spawn) cell
     experiments: list[str] = field(default_factory=lambda: ["zigzag", "square"])  # leader paths flown
     spawns: list[str] = field(default_factory=lambda: ["line", "random"])  # spawn kinds flown
-    controllers: list[str] = field(default_factory=lambda: ["learned", "oracle", "inverted"])  # compared
+    controllers: list[str] = field(default_factory=lambda: ["learned", "oracle", "inverted", "il4mrc"])  # compared
     rrd: bool = True  # false records no .rrd at all (older spelling of record=none)
     record: str = "first_and_bad"  # which flights get an .rrd: all | first_and_bad (flight 0 of each cell + every collision/separation) | none
     readings: bool = False  # also log each follower's reading series in those .rrd files (2.5x the size)
@@ -86,7 +87,7 @@ class I2SLConfig:
 
     seed: int = 0  # root seed; every generator is derived from it with SeedSequence.spawn
     out: str | None = None  # output directory of the command (default: runs/<run id>/)
-    controller: str = "oracle"  # follower controller of a flight: "oracle", "learned" or "inverted"
+    controller: str = "oracle"  # follower controller of a flight: "oracle", "learned", "inverted" or "il4mrc"
     sim: SimConfig = field(default_factory=SimConfig)
     swarm: SwarmConfig = field(default_factory=SwarmConfig)
     leader: LeaderConfig = field(default_factory=LeaderConfig)
@@ -98,6 +99,7 @@ class I2SLConfig:
     collect: CollectConfig = field(default_factory=CollectConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
+    il4mrc: IL4MRCConfig = field(default_factory=IL4MRCConfig)
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
     report: ReportConfig = field(default_factory=ReportConfig)

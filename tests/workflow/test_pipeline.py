@@ -213,6 +213,20 @@ def test_train_writes_a_loadable_checkpoint(chain: dict) -> None:
     assert summary["dataset_version"] == chain["aggregate1"]["version"]
 
 
+def test_train_also_fits_il4mrc_next_to_the_checkpoint(chain: dict) -> None:
+    from i2sl.control.il4mrc import ACTION_NAMES, load_il4mrc
+
+    t = chain["train1"]
+    path = Path(t["il4mrc"])
+    assert path == Path(t["checkpoint"]).parent / "il4mrc.npz"
+    model = load_il4mrc(path)
+    assert model.followers == 6 and model.refs.shape == (len(model.actions), 24)
+    assert set(np.unique(model.actions)) <= set(range(len(ACTION_NAMES)))
+    assert sum(t["il4mrc_label_counts"].values()) == len(model.refs) < t["samples"]
+    assert 0.0 <= t["il4mrc_val_accuracy"] <= 1.0
+    assert model.meta["dataset_version"] == chain["aggregate1"]["version"]
+
+
 def test_aggregated_flight_rows_say_where_they_came_from(chain: dict) -> None:
     fl = read(chain["aggregate2"]["path"], FLIGHT)
     key = [c for c in ("iteration", "episode", "step", "agent") if c in fl.column_names]
@@ -229,9 +243,9 @@ def test_evaluate_flies_every_controller_on_the_same_seeds(chain: dict, tmp_path
                           "experiment.max_duration_s=15", "sim.takeoff=instant"])
     r = run_evaluate(cfg, "config: test\n", tmp_path)
     df = pd.read_parquet(tmp_path / "metrics.parquet")
-    assert sorted(df.controller) == ["inverted", "learned", "oracle"]
+    assert sorted(df.controller) == ["il4mrc", "inverted", "learned", "oracle"]
     assert df.seed.nunique() == 1 and (df.iteration == 1).all()
-    assert r["flights"] == 3 and isinstance(r["learned_meets_bar_all_cells"], bool)
+    assert r["flights"] == 4 and isinstance(r["learned_meets_bar_all_cells"], bool)
     oracle = next(c for c in r["cells"] if c["controller"] == "oracle")
     assert oracle["d_min_vs_oracle"] == 0.0 and oracle["d_max_vs_oracle"] == 0.0
     assert "| learned | zigzag | random |" in (tmp_path / "summary.md").read_text()
