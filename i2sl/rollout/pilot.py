@@ -10,6 +10,7 @@ import numpy as np
 
 from i2sl.errors import UserError
 from i2sl.rollout.config import LeaderConfig
+from i2sl.sim.spawn import segment_distance
 
 # Original legs (FACTS.md): unit directions flown one after the other, leg_m each.
 ZIGZAG_LEGS = ((-1, 0, 0), (-1, 0, 0), (0, -1, 0), (1, 0, 0), (1, 0, 0), (0, -1, 0))
@@ -106,19 +107,57 @@ def head_start_path(cfg: LeaderConfig) -> np.ndarray | None:
     return head / np.linalg.norm(head) * cfg.speed_ms * cfg.head_start_s
 
 
-def make_pilot(cfg: LeaderConfig, start: np.ndarray, rng: np.random.Generator) -> Pilot:
+def _clear_head_start(cfg: LeaderConfig, rel: np.ndarray, speed: np.ndarray, followers: np.ndarray,
+                      gap_m: float, rng: np.random.Generator, tries: int = 64) -> np.ndarray:
+    """Turn each world's random path about z until its head start passes no hovering follower.
+
+    A pilot does not fly into drones that are still waiting for it: while the
+    followers hover (the head start), the leader's first ``speed * head_start_s`` metres keep
+    ``gap_m`` from every follower. A path is turned as a whole (its turns stay random).
+
+    Args:
+        rel: (E, W, 3) random path relative to the leader's start [m].
+        speed: (E,) leader speeds [m/s].
+        followers: (E, F, 3) follower positions relative to the leader's start [m].
+    """
+    rel = rel.copy()
+    first = rel[:, 0, :2]  # (E, 2) the first waypoint sets the head-start direction
+    unit = first / np.maximum(np.linalg.norm(first, axis=-1, keepdims=True), 1e-9)
+    head = unit * (speed * cfg.head_start_s)[:, None]  # (E, 2)
+    for _ in range(tries):
+        hit = (segment_distance(followers[..., :2], head[:, None, :]) < gap_m).any(axis=1)  # (E,)
+        if not hit.any():
+            break
+        theta = rng.random(int(hit.sum())) * 2 * np.pi
+        c, s = np.cos(theta), np.sin(theta)
+        rot = np.zeros((len(theta), 3, 3))
+        rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1], rot[:, 2, 2] = c, -s, s, c, 1.0
+        rel[hit] = np.einsum("eij,ewj->ewi", rot, rel[hit])
+        head[hit] = np.einsum("eij,ej->ei", rot[:, :2, :2], head[hit])
+    return rel
+
+
+def make_pilot(cfg: LeaderConfig, start: np.ndarray, rng: np.random.Generator,
+               followers: np.ndarray | None = None, gap_m: float = 1.0) -> Pilot:
     """A pilot for every world.
 
     Args:
         cfg: leader config.
         start: (E, 3) leader positions at the start [m].
         rng: generator (the random pilot draws its direction).
+        followers: (E, F, 3) follower positions at the start [m]: a random path is turned so
+            that the head start keeps ``gap_m`` from all of them (fixed paths keep their own
+            head start, and random spawns keep it clear).
+        gap_m: that clearance [m].
     """
     e = start.shape[0]
     speed = np.full(e, cfg.speed_ms)
     if cfg.pilot == "random" and cfg.speed_min_ms > 0:
         speed = rng.uniform(cfg.speed_min_ms, cfg.speed_ms, size=e)
-    wp = relative_path(cfg, rng, e, speed) + start[:, None, :]
+    rel = relative_path(cfg, rng, e, speed)
+    if followers is not None and cfg.pilot == "random" and cfg.head_start_s > 0:
+        rel = _clear_head_start(cfg, rel, speed, followers - start[:, None, :], gap_m, rng)
+    wp = rel + start[:, None, :]
     return Pilot(waypoints=wp, index=np.zeros(e, dtype=np.int64), speed=speed, acceptance=cfg.acceptance_m)
 
 

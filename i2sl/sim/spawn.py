@@ -38,10 +38,10 @@ def grid_spawn(worlds: int, swarm: SwarmConfig, z_m: float) -> np.ndarray:
     return pos
 
 
-def _segment_distance(p: np.ndarray, seg: np.ndarray) -> np.ndarray:
-    """Horizontal distances (...,) of points p (..., 2) from the segment from 0 to seg (2,) [m]."""
-    length2 = float(seg @ seg)
-    t = np.clip((p @ seg) / length2, 0.0, 1.0) if length2 > 0 else np.zeros(p.shape[:-1])
+def segment_distance(p: np.ndarray, seg: np.ndarray) -> np.ndarray:
+    """Distances (...,) of points p (..., D) from the segments from 0 to seg (D,) or (..., 1, D) [m]."""
+    length2 = np.sum(seg * seg, axis=-1)
+    t = np.clip(np.sum(p * seg, axis=-1) / np.maximum(length2, 1e-12), 0.0, 1.0)
     return np.linalg.norm(p - t[..., None] * seg, axis=-1)
 
 
@@ -73,7 +73,7 @@ def random_spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Gen
         d[:, np.arange(n), np.arange(n)] = np.inf
         ok = d.min(axis=(1, 2)) >= swarm.random_min_gap_m
         if clear_path_m is not None:  # (k, F) distances of followers from the head-start path
-            ok &= (_segment_distance(cand[:, 1:, :2], np.asarray(clear_path_m, float)[:2])
+            ok &= (segment_distance(cand[:, 1:, :2], np.asarray(clear_path_m, float)[:2])
                    >= swarm.random_min_gap_m).all(axis=1)
         idx = np.flatnonzero(todo)
         pos[idx[ok]] = cand[ok]
