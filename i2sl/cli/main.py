@@ -168,6 +168,24 @@ def evaluate(overrides: Overrides = None) -> None:
 
 
 @app.command()
+def export(overrides: Overrides = None) -> None:
+    """Export iteration i's model as a torch-free controller (models/iter<i>/controller.npz, numpy runner)."""
+    from i2sl.workflow.export import run_export
+
+    def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
+        r = run_export(cfg)
+        run.add_input("model", r["checkpoint"])
+        run.add_output("controller", r["controller"])
+        run.log_metrics(r)
+        console.print(f"exported {r['model']} ({r['parameters']:,} parameters, {r['flops_per_decision']:,} "
+                      f"FLOPs per decision, {r['bytes']:,} bytes)")
+        console.print(f"output: {r['controller']}")
+        return r
+
+    run_command("export", overrides, body)
+
+
+@app.command()
 def report(overrides: Overrides = None) -> None:
     """Compare iterations 1..n with the oracle and the baseline: report.md + figures."""
     from i2sl.workflow.artifacts import atomic_dir

@@ -73,7 +73,7 @@ class I2SLConfig:
 
     seed: int = 0  # root seed; every generator is derived from it with SeedSequence.spawn
     out: str | None = None  # output directory of the command (default: runs/<run id>/)
-    controller: str = "oracle"  # follower controller of a flight: "oracle", "learned" or "inverted"
+    controller: str = "oracle"  # follower controller of a flight: "oracle", "learned", "inverted", "exported" or "distilled"
     sim: SimConfig = field(default_factory=SimConfig)
     swarm: SwarmConfig = field(default_factory=SwarmConfig)
     leader: LeaderConfig = field(default_factory=LeaderConfig)

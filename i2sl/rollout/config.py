@@ -9,7 +9,7 @@ import numpy as np
 from i2sl.errors import check
 
 PILOTS = ("random", "zigzag", "square", "waypoints")
-CONTROLLERS = ("oracle", "learned", "inverted")
+CONTROLLERS = ("oracle", "learned", "inverted", "exported", "distilled")  # exported/distilled: models/iter<i>/controller[_small].npz
 
 
 @dataclass(kw_only=True)

@@ -31,4 +31,13 @@ def make_controller(cfg: I2SLConfig, world: World, name: str | None = None,
 
         it = cfg.iteration.index if iteration is None else iteration
         return load_learned_controller(cfg, it, followers=cfg.swarm.followers)
+    if name in ("exported", "distilled"):  # the torch-free controller files (i2sl export / i2sl distill)
+        from i2sl.control.controller_file import controller_path
+        from i2sl.control.onboard import load_onboard_controller
+
+        it = cfg.iteration.index if iteration is None else iteration
+        small = name == "distilled"
+        return load_onboard_controller(controller_path(cfg.paths.models, it, small=small), vmax_ms=cfg.flocking.vmax_ms,
+                                       followers=cfg.swarm.followers, floor_dbm=cfg.sensor.sensitivity_dbm, name=name,
+                                       hint=f"i2sl {'distill' if small else 'export'} iteration={it}")
     raise UserError(f"controller={name!r}: unknown controller")

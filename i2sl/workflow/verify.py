@@ -17,4 +17,12 @@ def verify_path(path: Path) -> list[str]:
         from i2sl.policy.checkpoint import verify_checkpoint
 
         return verify_checkpoint(path)
+    if path.is_file() and path.suffix == ".npz":  # an exported controller (i2sl export)
+        from i2sl.control.onboard import load_onboard_net
+
+        try:
+            load_onboard_net(path)
+        except UserError as exc:
+            return [str(exc)]
+        return []
     return verify(path)

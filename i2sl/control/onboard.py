@@ -1,0 +1,490 @@
+"""The onboard controller: an exported F1 + F2 flown by numpy alone (no torch on this path).
+
+It computes exactly what :class:`i2sl.policy.controller.LearnedController` computes (paper eq.
+11-13 and the norm bound of eq. 5), in float32: lost or non-finite readings are replaced by the
+lost value (sensitivity floor, zero angles), angles optionally encoded as cos/sin, every channel
+standardised with the training statistics, F1 on the leader's window, F2 on each neighbour's
+window (``set``: one shared network, mean over the neighbours whose newest reading arrived;
+``paper``: one network over the concatenated windows, time-major), and the sum bounded to vmax.
+
+Speed (see :mod:`i2sl.bench.onboard`): one matmul per layer over all (follower x neighbour) rows
+at once, float32, scratch buffers reused between calls of the same batch size (no allocation per
+call beyond numpy's temporaries), and large batches cut into cache-sized chunks that can be
+spread over worker threads (numpy releases the GIL inside its loops and BLAS calls).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from i2sl.control.controller_file import load_controller_file
+from i2sl.control.interface import ReadingsController
+from i2sl.control.readings import AZ, EL, RSS, VALID, ReadingWindow, neighbour_index
+from i2sl.errors import UserError
+
+CHANNELS = {"raw": 4, "sincos": 5}  # encoded channels per reading (i2sl.policy.features)
+
+
+def _act(name: str):  # noqa: ANN202 - in-place activation f(x, tmp) on float32 arrays
+    def sigmoid(x: np.ndarray, tmp: np.ndarray) -> None:
+        np.negative(x, out=x)
+        np.exp(x, out=x)
+        x += 1.0
+        np.reciprocal(x, out=x)
+
+    def silu(x: np.ndarray, tmp: np.ndarray) -> None:  # x * sigmoid(x)
+        np.negative(x, out=tmp)
+        np.exp(tmp, out=tmp)
+        tmp += 1.0
+        np.divide(x, tmp, out=x)
+
+    def relu(x: np.ndarray, tmp: np.ndarray) -> None:
+        np.maximum(x, 0.0, out=x)
+
+    def tanh(x: np.ndarray, tmp: np.ndarray) -> None:
+        np.tanh(x, out=x)
+
+    return {"sigmoid": sigmoid, "silu": silu, "relu": relu, "tanh": tanh}[name]
+
+
+class _Scratch:
+    """Buffers of the generic path for one batch shape (B rows, K neighbours)."""
+
+    def __init__(self, net: OnboardNet, b: int, k: int) -> None:
+        h, c, f32 = net.history, net.channels, np.float32
+        self.enc_lead = np.empty((b, h, c), f32)
+        self.enc_nb = np.empty((b, k, h, c), f32)
+        rows2 = b * k if net.kind == "set" else b
+        self.h1 = [(np.empty((b, w.shape[1]), f32), np.empty((b, w.shape[1]), f32)) for w, _ in net.f1]
+        self.h2 = [(np.empty((rows2, w.shape[1]), f32), np.empty((rows2, w.shape[1]), f32)) for w, _ in net.f2]
+        self.out = np.empty((b, 3), f32)
+
+
+class _SetPlan:
+    """The set model rearranged for speed (built once at load; equal up to float32 rounding).
+
+    The fast path works feature-major ("transposed"): column j of its input matrix X (cols, rows)
+    is one (slot, follower) window, row ``c H + h`` holds raw channel c of state h, then come H
+    rows of sin az and one row of ones. Every elementwise step then runs over long contiguous
+    rows. The raw channels are copied as they come, the cosine overwrites the azimuth in place,
+    and the standardisation (affine) and the bias are folded into the first layer (in float64,
+    its columns permuted to this row order), so encoding is a copy, a sine and a cosine, and
+    each layer one matmul ``W (n, in) @ X (in, rows)``.
+    """
+
+    def __init__(self, net: OnboardNet) -> None:
+        h, c = net.history, net.channels
+        self.sincos = net.encoding == "sincos"
+        raw_to_enc = [RSS, 1, 3, 4] if self.sincos else [RSS, AZ, EL, VALID]  # encoded channel of raw channel c
+        src = [hh * c + raw_to_enc[cc] for cc in range(4) for hh in range(h)]  # training feature of each row
+        if self.sincos:
+            src += [hh * c + 2 for hh in range(h)]  # sin az of each state
+        self.rows = len(src) + 1
+        mean = np.tile(net.mean.astype(np.float64), h)  # (H C,) per training feature
+        std = np.tile(net.std.astype(np.float64), h)
+        first = []
+        for w, b in (net.f1[0], net.f2[0]):
+            w64 = w.astype(np.float64)  # (H C, n)
+            bias = b.astype(np.float64) - (mean / std) @ w64  # (n,)
+            first.append(np.ascontiguousarray(np.vstack([w64[src] / std[src, None], bias[None]]).T, np.float32))
+        t = lambda layers: [(np.ascontiguousarray(w.T), b[:, None].copy()) for w, b in layers]  # noqa: E731
+        self.f1 = [(first[0], None)] + t(net.f1[1:])  # (n, in) weights, (n, 1) biases
+        self.f2 = [(first[1], None)] + t(net.f2[1:])
+        self.lost = (float(net.floor_dbm), 0.0, 0.0, 0.0)  # a lost raw reading
+
+
+class _SetScratch:
+    """Buffers of the fast path for one (slots S, rows B) shape."""
+
+    def __init__(self, plan: _SetPlan, s: int, b: int, h: int) -> None:
+        f32 = np.float32
+        self.x = np.empty((plan.rows, s * b), f32)
+        self.x[-1] = 1.0  # the bias row
+        self.raw = self.x[:4 * h].reshape(4, h, s, b)  # a view: raw channel c of state h of every column
+        self.sin = self.x[4 * h:5 * h].reshape(h, s, b) if plan.sincos else None
+        self.ok = np.empty((h, s, b), bool)
+        self.bad = np.empty((h, s, b), bool)
+        self.fin = np.empty((h, s, b), bool)
+        self.lead = self.x.reshape(plan.rows, s, b)[:, 0]  # (rows, B) strided view, BLAS-able
+        self.nb = self.x.reshape(plan.rows, s, b)[:, 1:].reshape(plan.rows, (s - 1) * b)  # a view
+        self.h1 = [(np.empty((w.shape[0], b), f32), np.empty((w.shape[0], b), f32)) for w, _ in plan.f1]
+        self.h2 = [(np.empty((w.shape[0], (s - 1) * b), f32), np.empty((w.shape[0], (s - 1) * b), f32))
+                   for w, _ in plan.f2]
+        self.got = np.empty((s - 1, b), f32)
+        self.a = np.empty((3, b), f32)
+        self.tmp = np.empty((3, b), f32)
+        self.norm = np.empty(b, f32)
+
+
+class _FollowerPlan:
+    """One follower's decision in as few numpy calls as possible (the onboard, batch-of-one path).
+
+    F1 and F2 run side by side as one network of twice the width: the first layer is
+    ``[W1 | W2]`` (standardisation and bias folded in as in :class:`_SetPlan`, rows in the
+    row-major window order ``[H x (rss, cos az, el, valid)] [H x sin az] [1]``), the deeper layers
+    are block-diagonal. Row 0 (the leader) keeps the F1 half, rows 1..K (the neighbours) the F2 half.
+    """
+
+    def __init__(self, net: OnboardNet, slots: int) -> None:
+        h, c, f32 = net.history, net.channels, np.float32
+        self.sincos = net.encoding == "sincos"
+        raw_to_enc = [RSS, 1, 3, 4] if self.sincos else [RSS, AZ, EL, VALID]
+        src = [hh * c + raw_to_enc[cc] for hh in range(h) for cc in range(4)]  # h-major, channel inner
+        if self.sincos:
+            src += [hh * c + 2 for hh in range(h)]
+        mean, std = np.tile(net.mean.astype(np.float64), h), np.tile(net.std.astype(np.float64), h)
+        first = []
+        for w, b in (net.f1[0], net.f2[0]):
+            w64 = w.astype(np.float64)
+            first.append(np.vstack([w64[src] / std[src, None], (b.astype(np.float64) - (mean / std) @ w64)[None]]))
+        self.layers = [(np.hstack(first).astype(f32), None)]
+        for (w1, b1), (w2, b2) in zip(net.f1[1:], net.f2[1:], strict=True):
+            blk = np.zeros((w1.shape[0] + w2.shape[0], w1.shape[1] + w2.shape[1]), f32)
+            blk[:w1.shape[0], :w1.shape[1]], blk[w1.shape[0]:, w1.shape[1]:] = w1, w2
+            self.layers.append((blk, np.concatenate([b1, b2])))
+        self.x = np.empty((slots, len(src) + 1), f32)
+        self.x[:, -1] = 1.0
+        self.raw = self.x[:, :4 * h].reshape(slots, h, 4)
+        self.az, self.sin = self.x[:, 1:4 * h:4], self.x[:, 4 * h:5 * h]
+        self.fin = np.empty((slots, h, 4), bool)
+        self.bufs = [(np.empty((slots, w.shape[1]), f32), np.empty((slots, w.shape[1]), f32)) for w, _ in self.layers]
+        self.lost = np.array([net.floor_dbm, 0.0, 0.0, 0.0], f32)
+
+
+class OnboardNet:
+    """F1 and F2 of an exported controller file, as float32 numpy arrays.
+
+    Attributes:
+        kind: "set" or "paper".
+        history, channels: window length H and encoded channels C.
+        followers: swarm size the model was trained for (binding for ``paper``).
+        floor_dbm: RSS of a lost reading [dBm].
+        vmax_ms: the command bound recorded at export [m/s].
+    """
+
+    def __init__(self, arrays: dict[str, np.ndarray], meta: dict, source: str = "controller") -> None:
+        try:
+            model, layout = meta["model"], meta["layout"]
+            self.kind = str(model["name"])
+            self.encoding = str(layout["encoding"])
+            self.history = int(layout["history"])
+            self.followers = int(layout["followers"])
+            self.floor_dbm = float(layout["floor_dbm"])
+            self.activation = _act(str(model["activation"]))
+            self.layers = int(model["layers"])
+            self.vmax_ms = float(meta["vmax_ms"])
+            self.channels = CHANNELS[self.encoding]
+            self.mean, self.std = arrays["mean"], arrays["std"]
+            self.f1 = [(arrays[f"f1.w{i}"], arrays[f"f1.b{i}"]) for i in range(self.layers + 1)]
+            self.f2 = [(arrays[f"f2.w{i}"], arrays[f"f2.b{i}"]) for i in range(self.layers + 1)]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise UserError(f"{source}: controller file lacks or garbles {exc} (export it again)") from None
+        if self.kind not in ("set", "paper"):
+            raise UserError(f"{source}: unknown model kind {self.kind!r}")
+        k = self.followers - 1
+        d1 = self.history * self.channels
+        d2 = d1 if self.kind == "set" else d1 * k
+        for name, layers, d in (("f1", self.f1, d1), ("f2", self.f2, d2)):
+            for i, (w, b) in enumerate(layers):
+                if w.ndim != 2 or w.shape[0] != d or b.shape != (w.shape[1],):
+                    raise UserError(f"{source}: {name} layer {i} has shape {w.shape} / {b.shape}, expected ({d}, n) / (n,)")
+                d = w.shape[1]
+            if d != 3:
+                raise UserError(f"{source}: {name} ends with {d} outputs, expected 3")
+        if self.mean.shape != (self.channels,) or self.std.shape != (self.channels,):
+            raise UserError(f"{source}: normalisation has shape {self.mean.shape}, expected ({self.channels},)")
+        self.lost = np.zeros(self.channels, np.float32)  # encoded lost reading (before standardisation)
+        self.lost[RSS] = self.floor_dbm
+        if self.encoding == "sincos":
+            self.lost[1] = 1.0  # cos 0
+        self.plan = _SetPlan(self) if self.kind == "set" else None
+        self._scratch: dict[tuple, object] = {}
+        self._pool: ThreadPoolExecutor | None = None
+        self._slots: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
+
+    def parameters(self) -> int:
+        """Number of weights and biases of F1 and F2."""
+        return int(sum(w.size + b.size for w, b in self.f1 + self.f2))
+
+    def flops(self, neighbours: int) -> int:
+        """Floating-point operations of one decision for K neighbours, from the layer shapes.
+
+        2 per multiply-add and 1 per bias of every layer (F2 once per neighbour for ``set``);
+        the input encoding, activations, the mean and the bound are not counted.
+        """
+        per = lambda layers: sum(2 * w.shape[0] * w.shape[1] + w.shape[1] for w, _ in layers)  # noqa: E731
+        return int(per(self.f1) + (per(self.f2) * neighbours if self.kind == "set" else per(self.f2)))
+
+    def _mlp(self, x: np.ndarray, layers: list, bufs: list) -> np.ndarray:
+        last = len(layers) - 1
+        for i, ((w, b), (o, tmp)) in enumerate(zip(layers, bufs, strict=True)):
+            np.matmul(x, w, out=o)
+            if b is not None:
+                o += b
+            if i < last:
+                self.activation(o, tmp)
+            x = o
+        return x
+
+    def _mlp_t(self, x: np.ndarray, layers: list, bufs: list) -> np.ndarray:
+        """The MLP feature-major: ``W (n, in) @ x (in, rows)``, biases (n, 1)."""
+        last = len(layers) - 1
+        for i, ((w, b), (o, tmp)) in enumerate(zip(layers, bufs, strict=True)):
+            np.matmul(w, x, out=o)
+            if b is not None:
+                o += b
+            if i < last:
+                self.activation(o, tmp)
+            x = o
+        return x
+
+    # -- the generic path (paper model, and the reference of the fast one) -------------------------
+
+    def _encode(self, r: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Standardised encoding ``out`` (..., C) of raw readings ``r`` (..., 4); returns (...,) ok."""
+        ok = np.isfinite(r).all(axis=-1)
+        ok &= r[..., VALID] > 0.5
+        with np.errstate(invalid="ignore"):
+            if self.encoding == "sincos":
+                np.cos(r[..., AZ], out=out[..., 1])
+                np.sin(r[..., AZ], out=out[..., 2])
+                out[..., 0] = r[..., RSS]
+                out[..., 3] = r[..., EL]
+                out[..., 4] = r[..., VALID]
+            else:
+                out[...] = r
+        np.copyto(out, self.lost, where=~ok[..., None])
+        out -= self.mean
+        out /= self.std
+        return ok
+
+    def _heads_generic(self, leader: np.ndarray, neighbours: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        b, k = neighbours.shape[0], neighbours.shape[1]
+        key = ("g", threading.get_ident(), b, k)
+        s = self._scratch.get(key)
+        if s is None:
+            s = self._scratch[key] = _Scratch(self, b, k)
+        h, c = self.history, self.channels
+        self._encode(leader, s.enc_lead)
+        ok = self._encode(neighbours, s.enc_nb)  # (B, K, H)
+        mig = self._mlp(s.enc_lead.reshape(b, h * c), self.f1, s.h1)
+        if self.kind == "set":
+            per = self._mlp(s.enc_nb.reshape(b * k, h * c), self.f2, s.h2).reshape(b, k, 3)
+            got = ok[:, :, -1].astype(np.float32)  # (B, K) newest reading received
+            got /= np.maximum(got.sum(axis=1, keepdims=True), 1.0)
+            rey = np.matmul(got[:, None, :], per, out=s.out[:, None, :])[:, 0]  # mean over received
+        else:
+            x = np.ascontiguousarray(s.enc_nb.transpose(0, 2, 1, 3)).reshape(b, -1)  # time-major (H, K, C)
+            rey = self._mlp(x, self.f2, s.h2)
+        return mig, rey
+
+    # -- the fast path of the set model ------------------------------------------------------------
+
+    def _set_commands(self, r: np.ndarray, vmax_ms: float | None) -> np.ndarray:
+        """(3, B) bounded commands (a scratch buffer) of slot-major raw windows ``r`` (S, B, H, 4)."""
+        plan = self.plan
+        assert plan is not None
+        s, b, h, _ = r.shape
+        key = ("s", threading.get_ident(), s, b)
+        sc = self._scratch.get(key)
+        if sc is None:
+            sc = self._scratch[key] = _SetScratch(plan, s, b, h)
+        raw = sc.raw  # (4, H, S, B)
+        raw[...] = r.transpose(3, 2, 0, 1)
+        ok, fin = sc.ok, sc.fin
+        np.isfinite(raw[0], out=ok)
+        for c in (1, 2, 3):
+            ok &= np.isfinite(raw[c], out=fin)
+        ok &= np.greater(raw[VALID], 0.5, out=fin)
+        np.logical_not(ok, out=sc.bad)
+        for c, v in enumerate(plan.lost):  # lost or non-finite: the lost reading (i2sl.policy.features.sanitize)
+            np.copyto(raw[c], v, where=sc.bad)
+        if plan.sincos:
+            np.sin(raw[AZ], out=sc.sin)
+            np.cos(raw[AZ], out=raw[AZ])
+        mig = self._mlp_t(sc.lead, plan.f1, sc.h1)  # (3, B)
+        per = self._mlp_t(sc.nb, plan.f2, sc.h2).reshape(3, s - 1, b)
+        got = sc.got  # (K, B) newest reading received, weights of the mean
+        np.copyto(got, ok[-1, 1:])
+        got /= np.maximum(got.sum(axis=0), 1.0)
+        a, tmp = sc.a, sc.tmp
+        np.copyto(a, mig)
+        for k in range(s - 1):  # mean over received neighbours (eq. 2-3 divide by |N_i|)
+            np.multiply(per[:, k], got[k], out=tmp)
+            a += tmp
+        if not np.isfinite(a).all():
+            a[~np.isfinite(a)] = 0.0
+        norm = sc.norm
+        np.multiply(a[0], a[0], out=norm)
+        norm += a[1] * a[1]
+        norm += a[2] * a[2]
+        np.sqrt(norm, out=norm)
+        np.maximum(norm, np.float32(1e-12), out=norm)
+        np.divide(np.float32(self.vmax_ms if vmax_ms is None else vmax_ms), norm, out=norm)
+        np.minimum(norm, np.float32(1.0), out=norm)
+        a *= norm
+        return a
+
+    # -- decisions ---------------------------------------------------------------------------------
+
+    def heads(self, leader: np.ndarray, neighbours: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(migration (B, 3), reynolds (B, 3)) [m/s] from raw readings, as I2SLNet.forward.
+
+        Args:
+            leader: (B, H, 4) readings of the leader.
+            neighbours: (B, K, H, 4) readings of the other followers (ascending id).
+
+        The returned arrays may be scratch buffers, overwritten by the next call of the same shape.
+        """
+        return self._heads_generic(leader, neighbours)
+
+    def _bound(self, mig: np.ndarray, rey: np.ndarray, vmax_ms: float | None) -> np.ndarray:
+        a = mig + rey
+        if not np.isfinite(a).all():
+            a[~np.isfinite(a)] = 0.0
+        norm = np.sqrt(np.einsum("bi,bi->b", a, a))[:, None]
+        vmax = np.float32(self.vmax_ms if vmax_ms is None else vmax_ms)
+        a *= np.minimum(vmax / np.maximum(norm, np.float32(1e-12)), np.float32(1.0))
+        return a
+
+    def decide(self, leader: np.ndarray, neighbours: np.ndarray, vmax_ms: float | None = None) -> np.ndarray:
+        """(B, 3) float32 commands [m/s]: F1 + F2, non-finite set to 0, norm bounded to vmax (a fresh array).
+
+        Args as :meth:`heads`; ``vmax_ms`` defaults to the bound recorded at export.
+        """
+        if self.kind != "set":
+            return self._bound(*self.heads(leader, neighbours), vmax_ms)
+        r = np.concatenate([leader[None], np.moveaxis(neighbours, 1, 0)]).astype(np.float32, copy=False)
+        return self.decide_slots(r, vmax_ms)
+
+    def decide_slots(self, r: np.ndarray, vmax_ms: float | None = None, chunk: int = 2048,
+                     threads: int = 1) -> np.ndarray:
+        """(B, 3) float32 commands of slot-major windows ``r`` (S, B, H, 4) (set model), slot 0 the leader.
+
+        The batch is cut into chunks of ``chunk`` rows (cache-sized), spread over ``threads`` threads.
+        """
+        b = r.shape[1]
+        out = np.empty((b, 3), np.float32)
+
+        def run(a: int) -> None:
+            out[a:a + chunk] = self._set_commands(r[:, a:a + chunk], vmax_ms).T
+
+        starts = range(0, b, chunk)
+        if threads <= 1:
+            for a in starts:
+                run(a)
+            return out
+        if self._pool is None or self._pool._max_workers != threads:
+            self._pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="i2sl-onboard")
+        list(self._pool.map(run, starts))
+        return out
+
+    def slot_index(self, followers: int, own: int) -> tuple[np.ndarray, np.ndarray]:
+        """Index arrays picking follower ``own``'s slot-major window (S, 1, H, 4) out of its (H, N, 4) readings."""
+        key = (followers, own)
+        if key not in self._slots:
+            agents = [0] + [j for j in range(1, followers + 1) if j != own + 1]  # leader, then ascending
+            self._slots[key] = (np.arange(self.history)[None, None, :], np.array(agents)[:, None, None])
+        return self._slots[key]
+
+    def decide_follower(self, readings: np.ndarray, own: int, vmax_ms: float | None = None) -> tuple[float, float, float]:
+        """One follower's command [m/s] from its own readings (H, N, 4): what one drone computes (set model).
+
+        ``own`` is its follower index (agent ``own + 1``). Equal to :meth:`decide` up to float32
+        rounding; returns (vx, vy, vz) as Python floats.
+        """
+        hi, ai = self.slot_index(readings.shape[1] - 1, own)
+        key = ("f", threading.get_ident(), len(ai))
+        p = self._scratch.get(key)
+        if p is None:
+            p = self._scratch[key] = _FollowerPlan(self, len(ai))
+        raw = p.raw
+        raw[...] = readings[hi[0], ai[:, 0]]  # (S, H, 4): the leader, then the other followers ascending
+        ok = np.isfinite(raw, out=p.fin).view(np.uint32)[..., 0] == 0x01010101  # (S, H) all channels finite
+        ok &= raw[..., VALID] > 0.5
+        raw[~ok] = p.lost
+        if p.sincos:
+            np.sin(p.az, out=p.sin)
+            np.cos(p.az, out=p.az)
+        x, last = p.x, len(p.layers) - 1
+        for i, ((w, b), (o, tmp)) in enumerate(zip(p.layers, p.bufs, strict=True)):
+            np.matmul(x, w, out=o)
+            if b is not None:
+                o += b
+            if i < last:
+                self.activation(o, tmp)
+            x = o
+        got = ok[1:, -1]  # (K,) newest reading received
+        n = max(int(np.count_nonzero(got)), 1)
+        rx, ry, rz = (got.astype(np.float32) @ x[1:, 3:]).tolist()
+        mx, my, mz = x[0, :3].tolist()
+        vx, vy, vz = mx + rx / n, my + ry / n, mz + rz / n
+        if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(vz)):
+            vx, vy, vz = (v if math.isfinite(v) else 0.0 for v in (vx, vy, vz))
+        k = min(1.0, (self.vmax_ms if vmax_ms is None else vmax_ms) / max(math.sqrt(vx * vx + vy * vy + vz * vz), 1e-12))
+        return vx * k, vy * k, vz * k
+
+
+def load_onboard_net(path: str | Path) -> OnboardNet:
+    """The runner of an exported controller file (format, version and hash checked)."""
+    arrays, meta = load_controller_file(path)
+    return OnboardNet(arrays, meta, source=str(path))
+
+
+class OnboardController(ReadingsController):
+    """An exported controller behind the readings interface: one numpy pass for all followers."""
+
+    name = "exported"
+
+    def __init__(self, net: OnboardNet, vmax_ms: float, name: str = "exported", chunk: int = 4096) -> None:
+        self.net = net
+        self.vmax = vmax_ms
+        self.history = net.history
+        self.name = name
+        self.chunk = chunk
+        self._gather: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    def command(self, window: ReadingWindow) -> np.ndarray:
+        """(E, F, 3) setpoints [m/s], finite and bounded by vmax whatever the readings hold."""
+        e, f, h, _, c = window.readings.shape  # (E, F, H, N, 4)
+        if h != self.history:
+            raise ValueError(f"reading window has {h} states, the model needs {self.history}")
+        if self.net.kind != "set":
+            lead = np.ascontiguousarray(window.leader(), dtype=np.float32).reshape(e * f, h, c)
+            nb = np.moveaxis(window.neighbours(), 2, 3)  # (E, F, F-1, H, 4), other followers ascending
+            nb = np.ascontiguousarray(nb, dtype=np.float32).reshape(e * f, f - 1, h, c)
+            return self.net.decide(lead, nb, self.vmax).reshape(e, f, 3).astype(np.float64)
+        if f not in self._gather:
+            agents = np.concatenate([np.zeros((f, 1), int), neighbour_index(f)], axis=1)  # (F, S): leader, others
+            self._gather[f] = (np.arange(f)[None, :], agents.T)  # (1, F), (S, F)
+        fi, ai = self._gather[f]
+        r = window.readings[:, fi, :, ai]  # (S, F, E, H, 4): advanced indices first
+        r = r.reshape(f, f * e, h, c)  # S = F slots: the leader and the F-1 others
+        a = self.net.decide_slots(r.astype(np.float32, copy=False), self.vmax, chunk=self.chunk)  # (F E, 3)
+        return a.reshape(f, e, 3).transpose(1, 0, 2).astype(np.float64)
+
+
+def load_onboard_controller(path: str | Path, *, vmax_ms: float, followers: int, floor_dbm: float,
+                            name: str = "exported", hint: str = "i2sl export") -> OnboardController:
+    """An :class:`OnboardController` from ``path``, refusing a file that cannot fly this swarm.
+
+    Raises:
+        UserError: missing or damaged file; a ``paper`` network of another swarm size; another
+            sensor sensitivity than the one it was trained with.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"no exported controller: {path} is missing (run `{hint}`)")
+    net = load_onboard_net(path)
+    if net.kind == "paper" and net.followers != followers:
+        raise UserError(f"{path}: a model=paper network trained for {net.followers} followers cannot fly "
+                        f"swarm.followers={followers} (its input size is fixed; model=set generalises)")
+    if net.floor_dbm != floor_dbm:
+        raise UserError(f"{path}: trained with sensor sensitivity {net.floor_dbm} dBm, "
+                        f"this run's sensor.sensitivity_dbm is {floor_dbm}")
+    return OnboardController(net, vmax_ms, name=name)

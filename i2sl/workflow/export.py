@@ -1,0 +1,41 @@
+"""`i2sl export iteration=i`: the iteration's model as a torch-free controller file (.npz).
+
+The file (``models/iter<i>/controller.npz``) is flown by :mod:`i2sl.control.onboard` with numpy
+alone, gives the torch model's commands (tested to 1e-5 m/s on recorded windows), and is checked
+against its sha256 whenever it is loaded.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from i2sl.config.schema import I2SLConfig
+from i2sl.control.controller_file import controller_path
+from i2sl.errors import UserError
+from i2sl.policy.paths import model_path
+
+
+def export_model(source: Path, out: Path, vmax_ms: float) -> dict:
+    """Export the checkpoint ``source`` to the controller file ``out``; facts about it."""
+    from i2sl.control.onboard import load_onboard_net
+    from i2sl.policy.checkpoint import load_checkpoint, read_header
+    from i2sl.policy.export import export_net
+
+    net, model_cfg, meta = load_checkpoint(source)
+    src = {"checkpoint": str(source), "tensor_sha256": read_header(source)["tensor_sha256"],
+           "iteration": meta.get("iteration"), "dataset_version": meta.get("dataset_version")}
+    path = export_net(out, net, model_cfg, vmax_ms=vmax_ms, source=src)
+    onboard = load_onboard_net(path)  # read back: the hash and every shape check once more
+    return {"controller": str(path), "checkpoint": str(source), "model": model_cfg.name,
+            "hidden": model_cfg.hidden, "layers": model_cfg.layers, "activation": model_cfg.activation,
+            "parameters": onboard.parameters(), "flops_per_decision": onboard.flops(onboard.followers - 1),
+            "bytes": path.stat().st_size}
+
+
+def run_export(cfg: I2SLConfig) -> dict:
+    """Export ``models/iter<i>/model.safetensors`` to ``models/iter<i>/controller.npz``."""
+    it = cfg.iteration.index
+    source = model_path(cfg.paths.models, it)
+    if not source.is_file():
+        raise UserError(f"no model for iteration {it}: {source} is missing (run `i2sl train iteration={it}`)")
+    return {"iteration": it, **export_model(source, controller_path(cfg.paths.models, it), cfg.flocking.vmax_ms)}
