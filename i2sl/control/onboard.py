@@ -33,13 +33,15 @@ CHANNELS = {"raw": 4, "sincos": 5}  # encoded channels per reading (i2sl.policy.
 def _act(name: str):  # noqa: ANN202 - in-place activation f(x, tmp) on float32 arrays
     def sigmoid(x: np.ndarray, tmp: np.ndarray) -> None:
         np.negative(x, out=x)
-        np.exp(x, out=x)
+        with np.errstate(over="ignore"):  # exp overflows to inf for x < -88: 1 / inf = 0, as torch
+            np.exp(x, out=x)
         x += 1.0
         np.reciprocal(x, out=x)
 
-    def silu(x: np.ndarray, tmp: np.ndarray) -> None:  # x * sigmoid(x)
+    def silu(x: np.ndarray, tmp: np.ndarray) -> None:  # x * sigmoid(x) = x / (1 + exp(-x))
         np.negative(x, out=tmp)
-        np.exp(tmp, out=tmp)
+        with np.errstate(over="ignore"):
+            np.exp(tmp, out=tmp)
         tmp += 1.0
         np.divide(x, tmp, out=x)
 

@@ -1,0 +1,99 @@
+"""`i2sl export` and flying the exported file through the CLI; its bad inputs: one line, exit 2, nothing written."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from i2sl.control.controller_file import controller_path
+
+
+@pytest.fixture
+def cli():  # noqa: ANN201
+    from i2sl.cli.main import app
+
+    runner = CliRunner()
+    return lambda *args: runner.invoke(app, list(args))
+
+
+def _checkpoint(cwd: Path, iteration: int = 1) -> Path:
+    """A real checkpoint (small random set network) at models/iter<i>/model.safetensors."""
+    import torch
+
+    from i2sl.policy.checkpoint import model_path, save_checkpoint
+    from i2sl.policy.config import ModelConfig
+    from i2sl.policy.features import FeatureLayout
+    from i2sl.policy.models import I2SLNet
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(name="set", hidden=8, activation="silu", angle_encoding="sincos")
+    net = I2SLNet(cfg, FeatureLayout(encoding="sincos", history=5, followers=6, floor_dbm=-105.0))
+    return save_checkpoint(model_path(cwd / "models", iteration), net, cfg, {"iteration": iteration})
+
+
+def _tamper(path: Path) -> None:
+    with np.load(path, allow_pickle=False) as npz:
+        data = {k: npz[k] for k in npz.files}
+    data["f2.w1"] = data["f2.w1"] * np.float32(1.01)
+    np.savez(path, **data)
+
+
+def _snapshot(root: Path) -> set[str]:
+    return {p.relative_to(root).as_posix() for p in root.rglob("*")}
+
+
+def test_export_writes_a_loadable_controller(cli, tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    _checkpoint(tmp_path)
+    res = cli("export", "iteration=1")
+    assert res.exit_code == 0, res.output
+    path = controller_path("models", 1)
+    assert path.is_file() and f"output: {path}" in res.output
+    assert not list(path.parent.glob(".*tmp*"))  # written atomically, no temporary left
+    from i2sl.control.onboard import load_onboard_net
+
+    assert load_onboard_net(path).kind == "set"
+    res = cli("zigzag", "controller=exported", "iteration=1", "experiment.max_duration_s=8",
+              "experiment.record=false", "experiment.figures=false", "out=fly")
+    assert res.exit_code == 0, res.output
+    assert "controller exported" in res.output
+    assert cli("verify", str(path)).exit_code == 0
+    _tamper(path)
+    res = cli("verify", str(path))
+    assert res.exit_code == 1 and "sha256" in res.output
+
+
+@pytest.mark.parametrize(("argv", "needle", "prepare"), [
+    (["export", "iteration=3"], "no model for iteration 3: models/iter3/model.safetensors is missing", None),
+    (["zigzag", "controller=exported", "iteration=1"], "no exported controller: models/iter1/controller.npz is "
+     "missing (run `i2sl export iteration=1`)", None),
+    (["zigzag", "controller=distilled", "iteration=1"], "models/iter1/controller_small.npz is missing", None),
+    (["zigzag", "controller=exported", "iteration=1"], "content does not match the recorded sha256", "tampered"),
+    (["zigzag", "controller=exported", "iteration=1"], "not a readable i2sl controller file", "truncated"),
+    (["evaluate", "iteration=1", "evaluate.controllers=[exported,oracle]"], "does not match the recorded sha256",
+     "tampered"),
+], ids=["export missing iteration", "fly a missing export", "fly a missing distilled export",
+        "fly a tampered export", "fly a truncated export", "evaluate a tampered export"])
+def test_bad_input_is_one_line_exit_2_nothing_written(argv, needle, prepare, cli, tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    if prepare:
+        _checkpoint(tmp_path)
+        assert cli("export", "iteration=1").exit_code == 0
+        path = controller_path("models", 1)
+        if prepare == "tampered":
+            _tamper(path)
+        else:
+            path.write_bytes(path.read_bytes()[:1000])
+        import shutil
+
+        shutil.rmtree(tmp_path / "runs")  # the export's own run record: not part of this case
+    before = _snapshot(tmp_path)
+    res = cli(*argv)
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert res.exit_code == 2, res.output
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.output
+    assert needle in lines[0], lines[0]
+    assert _snapshot(tmp_path) == before
