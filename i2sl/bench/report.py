@@ -80,6 +80,12 @@ def table(res: dict) -> str:
         add(f"learner inference ({r['model']} model)", f"{r['followers']:,} followers batched",
             f"{_n(r['decisions_per_s'])} decisions/s; one follower {_n(r['latency_follower_ms'], ' ms')}, "
             f"one world (6) {_n(r['latency_world_ms'], ' ms')}")
+    for r in rows.get("onboard", []):
+        add(f"onboard numpy runner ({r['model']}: {r['hidden']} x {r['layers']})",
+            f"{r['parameters']:,} parameters, {r['flops_per_decision']:,} FLOPs/decision, batch {r['batch']:,}",
+            f"{_n(r['decisions_per_s_2'])} decisions/s on 2 threads ({_n(r['decisions_per_s_1'])} on 1; per CPU-s "
+            f"{_n(r['decisions_per_cpu_s_1'])}); one decision {_n(r['latency_us_median'], ' µs')} median wall, "
+            f"{_n(r['latency_us_cpu'], ' µs')} CPU")
     for r in rows["training"]:
         add(f"training F1+F2 ({r['model']} model)", f"batch {r['batch_size']}, {r['train_rows']:,} windows, 1 epoch",
             f"{_n(r['samples_per_s'])} samples/s")
@@ -98,6 +104,9 @@ TARGETS = (
     ("peak_rss_mb_paper", 2000.0, False, ""),
     ("inference_decisions_per_s", 1e6, True, "compute: ~0.24 MFLOP per decision (set model, 5 neighbours) "
      "on one fp32 thread; needs a smaller or quantised net, or more cores"),
+    ("onboard_distilled_decisions_per_s_2cores", 1e6, True, "the other jobs sharing the 2 cores (see the "
+     "per-CPU-second rate in the onboard row)"),
+    ("onboard_distilled_latency_us", 50.0, False, "numpy's per-call overhead (~25 calls per decision)"),
     ("train_samples_per_s_bs32", 150e3, True, "per-optimiser-step overhead at batch 32 (i2sl.policy.train)"),
     ("make_all_seconds", 300.0, False, "training: about two thirds of the wall time at ~45k windows/s "
      "(batch 256, one thread); the rest is 3 x 240 evaluation flights and process start-up"),

@@ -17,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from i2sl.bench import ours, peers
+from i2sl.bench import onboard, ours, peers
 
 PAPER_HOURS = 24.0  # the paper's data budget [h of 7-quad flight]
 MAKE_ALL_FILE = "make_all_seconds.txt"  # wall time of `make all`, written by whoever timed it
@@ -145,6 +145,10 @@ def run_bench(out: str | Path = "bench", *, quick: bool = False, make_all_file: 
     rows["inference"] = [ours.inference(plan.inference_worlds, model=m, repeats=plan.repeats) for m in ("set", "paper")]
     say("training throughput")
     rows["training"] = [ours.training(plan.train_rows, b, model=m) for m in ("set", "paper") for b in plan.train_batches]
+
+    say("onboard controller: numpy runner of the set model and of the distilled tiny one")
+    rows["onboard"] = onboard.onboard_rows(quick)
+    res.update(onboard.headline(rows["onboard"]))
 
     say("peers: VMAS flocking and RotorPy batched")
     peer_e = sorted({e for e in plan.world_e if e > 1} | {e_best})

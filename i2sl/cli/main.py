@@ -186,6 +186,28 @@ def export(overrides: Overrides = None) -> None:
 
 
 @app.command()
+def distill(overrides: Overrides = None) -> None:
+    """Distill iteration i's network into a small onboard controller by DAgger (models/iter<i>/controller_small.npz)."""
+    from i2sl.workflow.distill import run_distill
+
+    def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
+        with progress_bar(f"distill iteration {cfg.iteration.index} ({cfg.model.hidden} units)", None) as bar:
+            task = bar.add_task("rounds", total=cfg.distill.rounds + 1)
+            r = run_distill(cfg, run.record["config"], on_round=lambda k: bar.update(task, completed=k + 1))
+        run.add_input("model", r["teacher"])
+        run.add_output("controller", r["controller"])
+        run.log_metrics(r)
+        last = r["rounds"][-1]
+        console.print(f"distilled into {r['parameters']:,} parameters ({r['flops_per_decision']:,} FLOPs per decision), "
+                      f"{len(r['rounds']) - 1} DAgger round(s), {last['rows']:,} rows: val MSE vs {r['labels']} F1 "
+                      f"{last['val_mse_migration']:.5f}, F2 {last['val_mse_reynolds']:.5f}")
+        console.print(f"output: {r['controller']}")
+        return r
+
+    run_command("distill", overrides, body, defaults=["experiment=collect", "model=tiny"])
+
+
+@app.command()
 def report(overrides: Overrides = None) -> None:
     """Compare iterations 1..n with the oracle and the baseline: report.md + figures."""
     from i2sl.workflow.artifacts import atomic_dir

@@ -13,7 +13,7 @@ from hydra.core.config_store import ConfigStore
 
 from i2sl.errors import check
 from i2sl.flocking.config import FlockingConfig
-from i2sl.policy.config import ModelConfig, TrainerConfig
+from i2sl.policy.config import DistillConfig, ModelConfig, TrainerConfig
 from i2sl.rollout.config import (
     CONTROLLERS,
     BetaConfig,
@@ -88,6 +88,7 @@ class I2SLConfig:
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
     report: ReportConfig = field(default_factory=ReportConfig)
+    distill: DistillConfig = field(default_factory=DistillConfig)
 
     def __post_init__(self) -> None:
         check(self.controller in CONTROLLERS, "controller", self.controller, f"must be one of {CONTROLLERS}")

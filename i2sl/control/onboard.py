@@ -287,17 +287,24 @@ class OnboardNet:
 
     # -- the fast path of the set model ------------------------------------------------------------
 
-    def _set_commands(self, r: np.ndarray, vmax_ms: float | None) -> np.ndarray:
-        """(3, B) bounded commands (a scratch buffer) of slot-major raw windows ``r`` (S, B, H, 4)."""
+    def _set_commands(self, rt: np.ndarray, vmax_ms: float | None, keep: np.ndarray | None = None) -> np.ndarray:
+        """(3, B) bounded commands (a scratch buffer) of feature-major raw windows.
+
+        Args:
+            rt: (4, H, S, B) readings, any strides: channel, state, agent slot (0 the leader), decision.
+            vmax_ms: the bound (default: the one recorded at export) [m/s].
+            keep: (S - 1, B) float32 1/0, slots that may count as neighbours (0 for a follower's own
+                slot: its reading of itself is never a neighbour); None: all.
+        """
         plan = self.plan
         assert plan is not None
-        s, b, h, _ = r.shape
+        _, h, s, b = rt.shape
         key = ("s", threading.get_ident(), s, b)
         sc = self._scratch.get(key)
         if sc is None:
             sc = self._scratch[key] = _SetScratch(plan, s, b, h)
         raw = sc.raw  # (4, H, S, B)
-        raw[...] = r.transpose(3, 2, 0, 1)
+        raw[...] = rt
         ok, fin = sc.ok, sc.fin
         np.isfinite(raw[0], out=ok)
         for c in (1, 2, 3):
@@ -313,6 +320,8 @@ class OnboardNet:
         per = self._mlp_t(sc.nb, plan.f2, sc.h2).reshape(3, s - 1, b)
         got = sc.got  # (K, B) newest reading received, weights of the mean
         np.copyto(got, ok[-1, 1:])
+        if keep is not None:
+            got *= keep
         got /= np.maximum(got.sum(axis=0), 1.0)
         a, tmp = sc.a, sc.tmp
         np.copyto(a, mig)
@@ -374,7 +383,7 @@ class OnboardNet:
         out = np.empty((b, 3), np.float32)
 
         def run(a: int) -> None:
-            out[a:a + chunk] = self._set_commands(r[:, a:a + chunk], vmax_ms).T
+            out[a:a + chunk] = self._set_commands(r[:, a:a + chunk].transpose(3, 2, 0, 1), vmax_ms).T
 
         starts = range(0, b, chunk)
         if threads <= 1:
@@ -432,6 +441,13 @@ class OnboardNet:
         return vx * k, vy * k, vz * k
 
 
+def slot_gather(followers: int) -> tuple[np.ndarray, np.ndarray]:
+    """(1, F) follower and (S, F) agent indices: ``readings[:, fi, :, ai]`` of an (E, F, H, N, 4)
+    window is its slot-major form (S, F, E, H, 4), slot 0 the leader, then the other followers."""
+    agents = np.concatenate([np.zeros((followers, 1), int), neighbour_index(followers)], axis=1)  # (F, S)
+    return np.arange(followers)[None, :], agents.T
+
+
 def load_onboard_net(path: str | Path) -> OnboardNet:
     """The runner of an exported controller file (format, version and hash checked)."""
     arrays, meta = load_controller_file(path)
@@ -449,7 +465,7 @@ class OnboardController(ReadingsController):
         self.history = net.history
         self.name = name
         self.chunk = chunk
-        self._gather: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._keep: dict[tuple[int, int], np.ndarray] = {}
 
     def command(self, window: ReadingWindow) -> np.ndarray:
         """(E, F, 3) setpoints [m/s], finite and bounded by vmax whatever the readings hold."""
@@ -461,14 +477,19 @@ class OnboardController(ReadingsController):
             nb = np.moveaxis(window.neighbours(), 2, 3)  # (E, F, F-1, H, 4), other followers ascending
             nb = np.ascontiguousarray(nb, dtype=np.float32).reshape(e * f, f - 1, h, c)
             return self.net.decide(lead, nb, self.vmax).reshape(e, f, 3).astype(np.float64)
-        if f not in self._gather:
-            agents = np.concatenate([np.zeros((f, 1), int), neighbour_index(f)], axis=1)  # (F, S): leader, others
-            self._gather[f] = (np.arange(f)[None, :], agents.T)  # (1, F), (S, F)
-        fi, ai = self._gather[f]
-        r = window.readings[:, fi, :, ai]  # (S, F, E, H, 4): advanced indices first
-        r = r.reshape(f, f * e, h, c)  # S = F slots: the leader and the F-1 others
-        a = self.net.decide_slots(r.astype(np.float32, copy=False), self.vmax, chunk=self.chunk)  # (F E, 3)
-        return a.reshape(f, e, 3).transpose(1, 0, 2).astype(np.float64)
+        # set model: the window's agent axis is the slot axis as it comes (no gather); each
+        # follower's own slot is masked out of the neighbour mean (it is never its own neighbour)
+        r = np.ascontiguousarray(window.readings, dtype=np.float32).reshape(e * f, h, -1, c)  # (B, H, N, 4)
+        per = max(1, self.chunk // f) * f  # rows per chunk: whole worlds
+        if (f, per) not in self._keep:
+            own = np.arange(per) % f + 1  # (B,) agent id of each row's follower
+            self._keep[(f, per)] = (np.arange(1, f + 1)[:, None] != own[None, :]).astype(np.float32)  # (F, B)
+        out = np.empty((e * f, 3))
+        for a in range(0, e * f, per):
+            rows = min(per, e * f - a)
+            keep = self._keep[(f, per)][:, :rows]
+            out[a:a + rows] = self.net._set_commands(r[a:a + rows].transpose(3, 1, 2, 0), self.vmax, keep).T
+        return out.reshape(e, f, 3)
 
 
 def load_onboard_controller(path: str | Path, *, vmax_ms: float, followers: int, floor_dbm: float,

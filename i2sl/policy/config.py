@@ -62,3 +62,31 @@ class TrainerConfig:
         check(self.max_samples >= 0, "trainer.max_samples", self.max_samples, "must be >= 0")
         check(self.label_clip_ms >= 0, "trainer.label_clip_ms", self.label_clip_ms, "must be >= 0")
         check(self.threads >= 0, "trainer.threads", self.threads, "must be >= 0")
+
+
+DISTILL_TEACHERS = ("model", "expert")
+
+
+@dataclass(kw_only=True)
+class DistillConfig:
+    """A small controller trained by DAgger against the iteration's network (i2sl distill).
+
+    The student's architecture is the ``model`` group (``i2sl distill`` selects ``model=tiny``);
+    it is trained on the iteration's aggregate, then flies ``rounds`` rounds of collection
+    episodes whose visited states the teacher labels, each round added to its training data.
+    """
+
+    teacher: str = "model"  # who labels: "model" (the iteration's network, F1 and F2 outputs) or "expert" (the oracle)
+    rounds: int = 2  # DAgger rounds flown by the student after the first fit
+    episodes: int = 32  # collection episodes per round
+    worlds: int = 32  # episodes flown in parallel
+    beta: float = 0.0  # share of follower-steps flown by the expert in the rounds (coin per follower per step)
+    epochs: int = 12  # epoch cap of each fit (early stopping as trainer.patience)
+
+    def __post_init__(self) -> None:
+        check(self.teacher in DISTILL_TEACHERS, "distill.teacher", self.teacher, f"must be one of {DISTILL_TEACHERS}")
+        check(self.rounds >= 0, "distill.rounds", self.rounds, "must be >= 0")
+        check(self.episodes >= 1, "distill.episodes", self.episodes, "must be >= 1")
+        check(self.worlds >= 1, "distill.worlds", self.worlds, "must be >= 1")
+        check(0 <= self.beta <= 1, "distill.beta", self.beta, "must be in [0, 1]")
+        check(self.epochs >= 1, "distill.epochs", self.epochs, "must be >= 1")
