@@ -24,138 +24,11 @@ import numpy as np
 
 from i2sl.control.controller_file import load_controller_file
 from i2sl.control.interface import ReadingsController
+from i2sl.control.onboard_plans import FollowerPlan, Scratch, SetPlan, SetScratch, activation
 from i2sl.control.readings import AZ, EL, RSS, VALID, ReadingWindow, neighbour_index
 from i2sl.errors import UserError
 
 CHANNELS = {"raw": 4, "sincos": 5}  # encoded channels per reading (i2sl.policy.features)
-
-
-def _act(name: str):  # noqa: ANN202 - in-place activation f(x, tmp) on float32 arrays
-    def sigmoid(x: np.ndarray, tmp: np.ndarray) -> None:
-        np.negative(x, out=x)
-        with np.errstate(over="ignore"):  # exp overflows to inf for x < -88: 1 / inf = 0, as torch
-            np.exp(x, out=x)
-        x += 1.0
-        np.reciprocal(x, out=x)
-
-    def silu(x: np.ndarray, tmp: np.ndarray) -> None:  # x * sigmoid(x) = x / (1 + exp(-x))
-        np.negative(x, out=tmp)
-        with np.errstate(over="ignore"):
-            np.exp(tmp, out=tmp)
-        tmp += 1.0
-        np.divide(x, tmp, out=x)
-
-    def relu(x: np.ndarray, tmp: np.ndarray) -> None:
-        np.maximum(x, 0.0, out=x)
-
-    def tanh(x: np.ndarray, tmp: np.ndarray) -> None:
-        np.tanh(x, out=x)
-
-    return {"sigmoid": sigmoid, "silu": silu, "relu": relu, "tanh": tanh}[name]
-
-
-class _Scratch:
-    """Buffers of the generic path for one batch shape (B rows, K neighbours)."""
-
-    def __init__(self, net: OnboardNet, b: int, k: int) -> None:
-        h, c, f32 = net.history, net.channels, np.float32
-        self.enc_lead = np.empty((b, h, c), f32)
-        self.enc_nb = np.empty((b, k, h, c), f32)
-        rows2 = b * k if net.kind == "set" else b
-        self.h1 = [(np.empty((b, w.shape[1]), f32), np.empty((b, w.shape[1]), f32)) for w, _ in net.f1]
-        self.h2 = [(np.empty((rows2, w.shape[1]), f32), np.empty((rows2, w.shape[1]), f32)) for w, _ in net.f2]
-        self.out = np.empty((b, 3), f32)
-
-
-class _SetPlan:
-    """The set model rearranged for speed (built once at load; equal up to float32 rounding).
-
-    The fast path works feature-major ("transposed"): column j of its input matrix X (cols, rows)
-    is one (slot, follower) window, row ``c H + h`` holds raw channel c of state h, then come H
-    rows of sin az and one row of ones. Every elementwise step then runs over long contiguous
-    rows. The raw channels are copied as they come, the cosine overwrites the azimuth in place,
-    and the standardisation (affine) and the bias are folded into the first layer (in float64,
-    its columns permuted to this row order), so encoding is a copy, a sine and a cosine, and
-    each layer one matmul ``W (n, in) @ X (in, rows)``.
-    """
-
-    def __init__(self, net: OnboardNet) -> None:
-        h, c = net.history, net.channels
-        self.sincos = net.encoding == "sincos"
-        raw_to_enc = [RSS, 1, 3, 4] if self.sincos else [RSS, AZ, EL, VALID]  # encoded channel of raw channel c
-        src = [hh * c + raw_to_enc[cc] for cc in range(4) for hh in range(h)]  # training feature of each row
-        if self.sincos:
-            src += [hh * c + 2 for hh in range(h)]  # sin az of each state
-        self.rows = len(src) + 1
-        mean = np.tile(net.mean.astype(np.float64), h)  # (H C,) per training feature
-        std = np.tile(net.std.astype(np.float64), h)
-        first = []
-        for w, b in (net.f1[0], net.f2[0]):
-            w64 = w.astype(np.float64)  # (H C, n)
-            bias = b.astype(np.float64) - (mean / std) @ w64  # (n,)
-            first.append(np.ascontiguousarray(np.vstack([w64[src] / std[src, None], bias[None]]).T, np.float32))
-        t = lambda layers: [(np.ascontiguousarray(w.T), b[:, None].copy()) for w, b in layers]  # noqa: E731
-        self.f1 = [(first[0], None)] + t(net.f1[1:])  # (n, in) weights, (n, 1) biases
-        self.f2 = [(first[1], None)] + t(net.f2[1:])
-        self.lost = (float(net.floor_dbm), 0.0, 0.0, 0.0)  # a lost raw reading
-
-
-class _SetScratch:
-    """Buffers of the fast path for one (slots S, rows B) shape."""
-
-    def __init__(self, plan: _SetPlan, s: int, b: int, h: int) -> None:
-        f32 = np.float32
-        self.x = np.empty((plan.rows, s * b), f32)
-        self.x[-1] = 1.0  # the bias row
-        self.raw = self.x[:4 * h].reshape(4, h, s, b)  # a view: raw channel c of state h of every column
-        self.sin = self.x[4 * h:5 * h].reshape(h, s, b) if plan.sincos else None
-        self.ok = np.empty((h, s, b), bool)
-        self.bad = np.empty((h, s, b), bool)
-        self.fin = np.empty((h, s, b), bool)
-        self.lead = self.x.reshape(plan.rows, s, b)[:, 0]  # (rows, B) strided view, BLAS-able
-        self.nb = self.x.reshape(plan.rows, s, b)[:, 1:].reshape(plan.rows, (s - 1) * b)  # a view
-        self.h1 = [(np.empty((w.shape[0], b), f32), np.empty((w.shape[0], b), f32)) for w, _ in plan.f1]
-        self.h2 = [(np.empty((w.shape[0], (s - 1) * b), f32), np.empty((w.shape[0], (s - 1) * b), f32))
-                   for w, _ in plan.f2]
-        self.got = np.empty((s - 1, b), f32)
-        self.a = np.empty((3, b), f32)
-        self.tmp = np.empty((3, b), f32)
-        self.norm = np.empty(b, f32)
-
-
-class _FollowerPlan:
-    """One follower's decision in as few numpy calls as possible (the onboard, batch-of-one path).
-
-    F1 and F2 run side by side as one network of twice the width: the first layer is
-    ``[W1 | W2]`` (standardisation and bias folded in as in :class:`_SetPlan`, rows in the
-    row-major window order ``[H x (rss, cos az, el, valid)] [H x sin az] [1]``), the deeper layers
-    are block-diagonal. Row 0 (the leader) keeps the F1 half, rows 1..K (the neighbours) the F2 half.
-    """
-
-    def __init__(self, net: OnboardNet, slots: int) -> None:
-        h, c, f32 = net.history, net.channels, np.float32
-        self.sincos = net.encoding == "sincos"
-        raw_to_enc = [RSS, 1, 3, 4] if self.sincos else [RSS, AZ, EL, VALID]
-        src = [hh * c + raw_to_enc[cc] for hh in range(h) for cc in range(4)]  # h-major, channel inner
-        if self.sincos:
-            src += [hh * c + 2 for hh in range(h)]
-        mean, std = np.tile(net.mean.astype(np.float64), h), np.tile(net.std.astype(np.float64), h)
-        first = []
-        for w, b in (net.f1[0], net.f2[0]):
-            w64 = w.astype(np.float64)
-            first.append(np.vstack([w64[src] / std[src, None], (b.astype(np.float64) - (mean / std) @ w64)[None]]))
-        self.layers = [(np.hstack(first).astype(f32), None)]
-        for (w1, b1), (w2, b2) in zip(net.f1[1:], net.f2[1:], strict=True):
-            blk = np.zeros((w1.shape[0] + w2.shape[0], w1.shape[1] + w2.shape[1]), f32)
-            blk[:w1.shape[0], :w1.shape[1]], blk[w1.shape[0]:, w1.shape[1]:] = w1, w2
-            self.layers.append((blk, np.concatenate([b1, b2])))
-        self.x = np.empty((slots, len(src) + 1), f32)
-        self.x[:, -1] = 1.0
-        self.raw = self.x[:, :4 * h].reshape(slots, h, 4)
-        self.az, self.sin = self.x[:, 1:4 * h:4], self.x[:, 4 * h:5 * h]
-        self.fin = np.empty((slots, h, 4), bool)
-        self.bufs = [(np.empty((slots, w.shape[1]), f32), np.empty((slots, w.shape[1]), f32)) for w, _ in self.layers]
-        self.lost = np.array([net.floor_dbm, 0.0, 0.0, 0.0], f32)
 
 
 class OnboardNet:
@@ -177,7 +50,7 @@ class OnboardNet:
             self.history = int(layout["history"])
             self.followers = int(layout["followers"])
             self.floor_dbm = float(layout["floor_dbm"])
-            self.activation = _act(str(model["activation"]))
+            self.activation = activation(str(model["activation"]))
             self.layers = int(model["layers"])
             self.vmax_ms = float(meta["vmax_ms"])
             self.channels = CHANNELS[self.encoding]
@@ -204,7 +77,7 @@ class OnboardNet:
         self.lost[RSS] = self.floor_dbm
         if self.encoding == "sincos":
             self.lost[1] = 1.0  # cos 0
-        self.plan = _SetPlan(self) if self.kind == "set" else None
+        self.plan = SetPlan(self) if self.kind == "set" else None
         self._scratch: dict[tuple, object] = {}
         self._pool: ThreadPoolExecutor | None = None
         self._slots: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
@@ -270,7 +143,7 @@ class OnboardNet:
         key = ("g", threading.get_ident(), b, k)
         s = self._scratch.get(key)
         if s is None:
-            s = self._scratch[key] = _Scratch(self, b, k)
+            s = self._scratch[key] = Scratch(self, b, k)
         h, c = self.history, self.channels
         self._encode(leader, s.enc_lead)
         ok = self._encode(neighbours, s.enc_nb)  # (B, K, H)
@@ -302,7 +175,7 @@ class OnboardNet:
         key = ("s", threading.get_ident(), s, b)
         sc = self._scratch.get(key)
         if sc is None:
-            sc = self._scratch[key] = _SetScratch(plan, s, b, h)
+            sc = self._scratch[key] = SetScratch(plan, s, b, h)
         raw = sc.raw  # (4, H, S, B)
         raw[...] = rt
         ok, fin = sc.ok, sc.fin
@@ -413,7 +286,7 @@ class OnboardNet:
         key = ("f", threading.get_ident(), len(ai))
         p = self._scratch.get(key)
         if p is None:
-            p = self._scratch[key] = _FollowerPlan(self, len(ai))
+            p = self._scratch[key] = FollowerPlan(self, len(ai))
         raw = p.raw
         raw[...] = readings[hi[0], ai[:, 0]]  # (S, H, 4): the leader, then the other followers ascending
         ok = np.isfinite(raw, out=p.fin).view(np.uint32)[..., 0] == 0x01010101  # (S, H) all channels finite

@@ -1,0 +1,151 @@
+"""Weight rearrangements and scratch buffers of the onboard runner (:mod:`i2sl.control.onboard`).
+
+Built once per loaded controller (plans) or per batch shape (scratch), so a decision allocates
+almost nothing. Numpy only.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from i2sl.control.readings import AZ, EL, RSS, VALID
+
+if TYPE_CHECKING:
+    from i2sl.control.onboard import OnboardNet
+
+
+def activation(name: str):  # noqa: ANN202 - in-place activation f(x, tmp) on float32 arrays
+    def sigmoid(x: np.ndarray, tmp: np.ndarray) -> None:
+        np.negative(x, out=x)
+        with np.errstate(over="ignore"):  # exp overflows to inf for x < -88: 1 / inf = 0, as torch
+            np.exp(x, out=x)
+        x += 1.0
+        np.reciprocal(x, out=x)
+
+    def silu(x: np.ndarray, tmp: np.ndarray) -> None:  # x * sigmoid(x) = x / (1 + exp(-x))
+        np.negative(x, out=tmp)
+        with np.errstate(over="ignore"):
+            np.exp(tmp, out=tmp)
+        tmp += 1.0
+        np.divide(x, tmp, out=x)
+
+    def relu(x: np.ndarray, tmp: np.ndarray) -> None:
+        np.maximum(x, 0.0, out=x)
+
+    def tanh(x: np.ndarray, tmp: np.ndarray) -> None:
+        np.tanh(x, out=x)
+
+    return {"sigmoid": sigmoid, "silu": silu, "relu": relu, "tanh": tanh}[name]
+
+
+def fold_first_layers(net: OnboardNet, state_major: bool) -> list[np.ndarray]:
+    """F1's and F2's first layers with the standardisation and the bias folded in: (cols, n) float32 each.
+
+    The input columns are the raw window as it comes with the cosine written over the azimuth,
+    then the H sines, then a constant 1: ``state_major`` orders the raw part (h, channel) (one row
+    per window), otherwise (channel, h) (the feature-major fast path). (x - mean) / std @ W + b
+    = x @ (W / std) + (b - mean / std @ W) (computed in float64, rounded once).
+    """
+    h, c = net.history, net.channels
+    sincos = net.encoding == "sincos"
+    raw_to_enc = [RSS, 1, 3, 4] if sincos else [RSS, AZ, EL, VALID]  # encoded channel of raw channel cc
+    pairs = [(hh, cc) for hh in range(h) for cc in range(4)] if state_major else \
+        [(hh, cc) for cc in range(4) for hh in range(h)]
+    src = [hh * c + raw_to_enc[cc] for hh, cc in pairs]  # the training feature of each column
+    if sincos:
+        src += [hh * c + 2 for hh in range(h)]  # sin az of each state
+    mean = np.tile(net.mean.astype(np.float64), h)  # (H C,) per training feature
+    std = np.tile(net.std.astype(np.float64), h)
+    out = []
+    for w, b in (net.f1[0], net.f2[0]):
+        w64 = w.astype(np.float64)  # (H C, n)
+        bias = b.astype(np.float64) - (mean / std) @ w64  # (n,)
+        out.append(np.vstack([w64[src] / std[src, None], bias[None]]).astype(np.float32))
+    return out
+
+
+class Scratch:
+    """Buffers of the generic path for one batch shape (B rows, K neighbours)."""
+
+    def __init__(self, net: OnboardNet, b: int, k: int) -> None:
+        h, c, f32 = net.history, net.channels, np.float32
+        self.enc_lead = np.empty((b, h, c), f32)
+        self.enc_nb = np.empty((b, k, h, c), f32)
+        rows2 = b * k if net.kind == "set" else b
+        self.h1 = [(np.empty((b, w.shape[1]), f32), np.empty((b, w.shape[1]), f32)) for w, _ in net.f1]
+        self.h2 = [(np.empty((rows2, w.shape[1]), f32), np.empty((rows2, w.shape[1]), f32)) for w, _ in net.f2]
+        self.out = np.empty((b, 3), f32)
+
+
+class SetPlan:
+    """The set model rearranged for speed (built once at load; equal up to float32 rounding).
+
+    The fast path works feature-major ("transposed"): column j of its input matrix X (cols, rows)
+    is one (slot, follower) window, row ``c H + h`` holds raw channel c of state h, then come H
+    rows of sin az and one row of ones. Every elementwise step then runs over long contiguous
+    rows. The raw channels are copied as they come, the cosine overwrites the azimuth in place,
+    and the standardisation (affine) and the bias are folded into the first layer (in float64,
+    its columns permuted to this row order), so encoding is a copy, a sine and a cosine, and
+    each layer one matmul ``W (n, in) @ X (in, rows)``.
+    """
+
+    def __init__(self, net: OnboardNet) -> None:
+        self.sincos = net.encoding == "sincos"
+        first = [np.ascontiguousarray(w.T) for w in fold_first_layers(net, state_major=False)]
+        self.rows = first[0].shape[1]
+        t = lambda layers: [(np.ascontiguousarray(w.T), b[:, None].copy()) for w, b in layers]  # noqa: E731
+        self.f1 = [(first[0], None)] + t(net.f1[1:])  # (n, in) weights, (n, 1) biases
+        self.f2 = [(first[1], None)] + t(net.f2[1:])
+        self.lost = (float(net.floor_dbm), 0.0, 0.0, 0.0)  # a lost raw reading
+
+
+class SetScratch:
+    """Buffers of the fast path for one (slots S, rows B) shape."""
+
+    def __init__(self, plan: SetPlan, s: int, b: int, h: int) -> None:
+        f32 = np.float32
+        self.x = np.empty((plan.rows, s * b), f32)
+        self.x[-1] = 1.0  # the bias row
+        self.raw = self.x[:4 * h].reshape(4, h, s, b)  # a view: raw channel c of state h of every column
+        self.sin = self.x[4 * h:5 * h].reshape(h, s, b) if plan.sincos else None
+        self.ok = np.empty((h, s, b), bool)
+        self.bad = np.empty((h, s, b), bool)
+        self.fin = np.empty((h, s, b), bool)
+        self.lead = self.x.reshape(plan.rows, s, b)[:, 0]  # (rows, B) strided view, BLAS-able
+        self.nb = self.x.reshape(plan.rows, s, b)[:, 1:].reshape(plan.rows, (s - 1) * b)  # a view
+        self.h1 = [(np.empty((w.shape[0], b), f32), np.empty((w.shape[0], b), f32)) for w, _ in plan.f1]
+        self.h2 = [(np.empty((w.shape[0], (s - 1) * b), f32), np.empty((w.shape[0], (s - 1) * b), f32))
+                   for w, _ in plan.f2]
+        self.got = np.empty((s - 1, b), f32)
+        self.a = np.empty((3, b), f32)
+        self.tmp = np.empty((3, b), f32)
+        self.norm = np.empty(b, f32)
+
+
+class FollowerPlan:
+    """One follower's decision in as few numpy calls as possible (the onboard, batch-of-one path).
+
+    F1 and F2 run side by side as one network of twice the width: the first layer is
+    ``[W1 | W2]`` (standardisation and bias folded in as in :class:`SetPlan`, rows in the
+    row-major window order ``[H x (rss, cos az, el, valid)] [H x sin az] [1]``), the deeper layers
+    are block-diagonal. Row 0 (the leader) keeps the F1 half, rows 1..K (the neighbours) the F2 half.
+    """
+
+    def __init__(self, net: OnboardNet, slots: int) -> None:
+        h, f32 = net.history, np.float32
+        self.sincos = net.encoding == "sincos"
+        first = fold_first_layers(net, state_major=True)
+        self.layers = [(np.hstack(first), None)]
+        for (w1, b1), (w2, b2) in zip(net.f1[1:], net.f2[1:], strict=True):
+            blk = np.zeros((w1.shape[0] + w2.shape[0], w1.shape[1] + w2.shape[1]), f32)
+            blk[:w1.shape[0], :w1.shape[1]], blk[w1.shape[0]:, w1.shape[1]:] = w1, w2
+            self.layers.append((blk, np.concatenate([b1, b2])))
+        self.x = np.empty((slots, first[0].shape[0]), f32)
+        self.x[:, -1] = 1.0
+        self.raw = self.x[:, :4 * h].reshape(slots, h, 4)
+        self.az, self.sin = self.x[:, 1:4 * h:4], self.x[:, 4 * h:5 * h]
+        self.fin = np.empty((slots, h, 4), bool)
+        self.bufs = [(np.empty((slots, w.shape[1]), f32), np.empty((slots, w.shape[1]), f32)) for w, _ in self.layers]
+        self.lost = np.array([net.floor_dbm, 0.0, 0.0, 0.0], f32)
