@@ -38,7 +38,7 @@ def _fly_round(cfg: I2SLConfig, world, expert, student, round_: int):  # noqa: A
     from i2sl.policy.train import TrainingData
     from i2sl.policy.windows import sort_rows
     from i2sl.rollout.collect import collect_batch
-    from i2sl.rollout.dagger import DaggerPolicy
+    from i2sl.rollout.dagger import HOLD, LEARNER, DaggerPolicy
 
     keys = ("episode", "step", "agent", "leader_obs", "neighbor_obs", "label_migration", "label_reynolds", "executed_by")
     parts: list[dict] = []
@@ -61,7 +61,9 @@ def _fly_round(cfg: I2SLConfig, world, expert, student, round_: int):  # noqa: A
                         label_migration=cols["label_migration"][order].astype(np.float32),
                         label_reynolds=cols["label_reynolds"][order].astype(np.float32))
     steps = np.bincount(cols["episode"] - cols["episode"].min()) // f  # (episodes,) steps flown
-    facts = {"episodes": n, "rows": len(data), "learner_share": float(np.mean(cols["executed_by"] == 1)),
+    flown = cols["executed_by"] != HOLD  # the head start hovers: nobody's command
+    facts = {"episodes": n, "new_rows": len(data),
+             "learner_share": float(np.mean(cols["executed_by"][flown] == LEARNER)) if flown.any() else 0.0,
              "episodes_ended_early": int((steps < int(round(cfg.experiment.max_duration_s * cfg.sim.control_hz))).sum())}
     return data, facts
 
