@@ -128,6 +128,7 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
     learned = summary[summary.controller == "learned"]
     result = {"iteration": it, "sensor": cfg.sensor.profile, "flights": int(len(df)),
               "learned_meets_bar_all_cells": bool(len(learned) and learned.meets_bar.all()),
+              "meets_bar_all_cells": {str(c): bool(g.meets_bar.all()) for c, g in summary.groupby("controller")},
               "cells": json.loads(summary.to_json(orient="records"))}
     (out / "summary.json").write_text(json.dumps(result, indent=2))
     return result
