@@ -15,7 +15,7 @@ from hydra.core.config_store import ConfigStore
 from i2sl.control.il4mrc import IL4MRCConfig
 from i2sl.errors import check
 from i2sl.flocking.config import FlockingConfig
-from i2sl.policy.config import ModelConfig, TrainerConfig
+from i2sl.policy.config import DistillConfig, ModelConfig, TrainerConfig
 from i2sl.rollout.config import (
     CONTROLLERS,
     BetaConfig,
@@ -87,7 +87,7 @@ class I2SLConfig:
 
     seed: int = 0  # root seed; every generator is derived from it with SeedSequence.spawn
     out: str | None = None  # output directory of the command (default: runs/<run id>/)
-    controller: str = "oracle"  # follower controller of a flight: "oracle", "learned", "inverted" or "il4mrc"
+    controller: str = "oracle"  # follower controller of a flight: "oracle", "learned", "inverted", "il4mrc", "exported" or "distilled"
     sim: SimConfig = field(default_factory=SimConfig)
     swarm: SwarmConfig = field(default_factory=SwarmConfig)
     leader: LeaderConfig = field(default_factory=LeaderConfig)
@@ -103,6 +103,7 @@ class I2SLConfig:
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
     report: ReportConfig = field(default_factory=ReportConfig)
+    distill: DistillConfig = field(default_factory=DistillConfig)
 
     def __post_init__(self) -> None:
         check(self.controller in CONTROLLERS, "controller", self.controller, f"must be one of {CONTROLLERS}")
