@@ -128,7 +128,7 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
     state, takeoff_s = take_off(world, start, rng)
     e, n, _ = state.pos.shape
     pilot = make_pilot(world.leader, state.pos[:, 0, :], rng, followers=state.pos[:, 1:, :],
-                       gap_m=world.swarm.random_min_gap_m)
+                       gap_m=world.swarm.path_clearance_m)
     buffer = ReadingBuffer(history)
     dt = world.sim.control_dt
     release_k = int(round(world.leader.head_start_s / dt))

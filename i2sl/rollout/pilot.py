@@ -98,22 +98,35 @@ def relative_path(cfg: LeaderConfig, rng: np.random.Generator, worlds: int,
     return np.broadcast_to(wp, (worlds, *wp.shape)).copy()
 
 
+CLEAR_AFTER_S = 5.0  # the leader's path is kept clear this long after the followers' release [s]
+
+
 def head_start_path(cfg: LeaderConfig) -> np.ndarray | None:
-    """The leader's displacement (3,) [m] during its head start on a fixed path (zigzag, square);
-    None where the first direction is drawn per flight (random) or read from a file (waypoints)."""
+    """The leader's first ``head_start_s + CLEAR_AFTER_S`` seconds of a fixed path (zigzag, square)
+    as polyline vertices (K, 3) after its start [m]; None where the first direction is drawn per
+    flight (random: see :func:`make_pilot`) or read from a file (waypoints)."""
     if cfg.pilot not in ("zigzag", "square"):
         return None
-    head = np.asarray(cfg.head_start_direction, dtype=float)
-    return head / np.linalg.norm(head) * cfg.speed_ms * cfg.head_start_s
+    wp = relative_path(cfg, np.random.default_rng(0), 1)[0]  # (W, 3) fixed paths draw nothing
+    length = cfg.speed_ms * (cfg.head_start_s + CLEAR_AFTER_S)
+    verts = np.vstack([np.zeros(3), wp])
+    seg = np.linalg.norm(np.diff(verts, axis=0), axis=1)  # (W,)
+    done = np.concatenate([[0.0], np.cumsum(seg)])  # arc length at each vertex
+    k = int(np.searchsorted(done, length))  # first vertex beyond the length
+    if k >= len(verts):
+        return wp
+    t = (length - done[k - 1]) / max(seg[k - 1], 1e-12)
+    return np.vstack([verts[1:k], verts[k - 1] + t * (verts[k] - verts[k - 1])])
 
 
 def _clear_head_start(cfg: LeaderConfig, rel: np.ndarray, speed: np.ndarray, followers: np.ndarray,
                       gap_m: float, rng: np.random.Generator, tries: int = 64) -> np.ndarray:
-    """Turn each world's random path about z until its head start passes no hovering follower.
+    """Turn each world's random path about z until its start passes no waiting follower.
 
-    A pilot does not fly into drones that are still waiting for it: while the
-    followers hover (the head start), the leader's first ``speed * head_start_s`` metres keep
-    ``gap_m`` from every follower. A path is turned as a whole (its turns stay random).
+    A pilot does not fly into drones that are still waiting for it: along its first heading, for
+    the head start (followers hover) and :data:`CLEAR_AFTER_S` after it (followers still react
+    slower than the leader), the leader keeps ``gap_m`` from every follower. A path is turned
+    as a whole (its turns stay random).
 
     Args:
         rel: (E, W, 3) random path relative to the leader's start [m].
@@ -123,7 +136,7 @@ def _clear_head_start(cfg: LeaderConfig, rel: np.ndarray, speed: np.ndarray, fol
     rel = rel.copy()
     first = rel[:, 0, :2]  # (E, 2) the first waypoint sets the head-start direction
     unit = first / np.maximum(np.linalg.norm(first, axis=-1, keepdims=True), 1e-9)
-    head = unit * (speed * cfg.head_start_s)[:, None]  # (E, 2)
+    head = unit * (speed * (cfg.head_start_s + CLEAR_AFTER_S))[:, None]  # (E, 2) head start + first seconds
     for _ in range(tries):
         hit = (segment_distance(followers[..., :2], head[:, None, :]) < gap_m).any(axis=1)  # (E,)
         if not hit.any():

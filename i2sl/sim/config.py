@@ -105,6 +105,7 @@ class SwarmConfig:
     line_spacing_m: float = 1.0  # spacing of the line spawn [m] (original code: 1 m)
     random_radius_m: float = 8.0  # random spawn: followers uniform in a disc of this radius around the leader [m]
     random_min_gap_m: float = 1.0  # random spawn: minimum distance between any two agents [m]
+    path_clearance_m: float = 2.0  # random spawn and random pilot: no follower this close to the leader's first path [m]
     line_share: float = 0.0  # spawn="mixed": share of worlds that start from the line spawn
     grid_spacing_m: float = 2.5  # spawn="grid": followers on a square grid behind the leader, this far apart [m]
 
@@ -114,6 +115,7 @@ class SwarmConfig:
         check(self.spawn in SPAWNS, "swarm.spawn", self.spawn, f"must be one of {SPAWNS}")
         check(self.line_spacing_m > 0, "swarm.line_spacing_m", self.line_spacing_m, "must be > 0")
         check(self.random_min_gap_m > 0, "swarm.random_min_gap_m", self.random_min_gap_m, "must be > 0")
+        check(self.path_clearance_m >= 0, "swarm.path_clearance_m", self.path_clearance_m, "must be >= 0")
         check(self.random_radius_m > self.random_min_gap_m, "swarm.random_radius_m", self.random_radius_m,
               "must be > swarm.random_min_gap_m")
         check(0.0 <= self.line_share <= 1.0, "swarm.line_share", self.line_share, "must be in [0, 1]")

@@ -45,14 +45,25 @@ def segment_distance(p: np.ndarray, seg: np.ndarray) -> np.ndarray:
     return np.linalg.norm(p - t[..., None] * seg, axis=-1)
 
 
+def path_distance(p: np.ndarray, path: np.ndarray) -> np.ndarray:
+    """Horizontal distances (...,) of points p (..., 2) from the polyline 0 -> path[0] -> path[1] ... [m].
+
+    ``path`` (K, 2) holds the polyline's vertices after the origin.
+    """
+    verts = np.vstack([np.zeros((1, 2)), np.asarray(path, float).reshape(-1, 2)])  # (K + 1, 2)
+    d = [segment_distance(p - a, b - a) for a, b in zip(verts[:-1], verts[1:], strict=True)]
+    return np.min(np.stack(d), axis=0)
+
+
 def random_spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Generator,
                  max_tries: int = 200, clear_path_m: np.ndarray | None = None) -> np.ndarray:
     """Leader at the origin, followers uniform in a disc around it, no two closer than the gap.
 
     Rejection sampling per world, vectorised over worlds (resamples only the worlds that fail).
-    ``clear_path_m`` (3,) is the leader's displacement during its head start, while the followers
-    still hover: no follower is placed within the gap of that segment, so the leader never flies
-    into a hovering follower (a collision now counts the leader).
+    ``clear_path_m`` (K, 3) is the leader's path over its first seconds (vertices after its start):
+    the head start, while the followers still hover, and the first seconds after their release,
+    while they are still slower than the leader to react. No follower is placed within ``swarm.path_clearance_m``
+    of that path, so the leader never flies into a waiting follower (a collision counts the leader).
 
     Returns:
         (E, N, 3) positions [m].
@@ -73,8 +84,8 @@ def random_spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Gen
         d[:, np.arange(n), np.arange(n)] = np.inf
         ok = d.min(axis=(1, 2)) >= swarm.random_min_gap_m
         if clear_path_m is not None:  # (k, F) distances of followers from the head-start path
-            ok &= (segment_distance(cand[:, 1:, :2], np.asarray(clear_path_m, float)[:2])
-                   >= swarm.random_min_gap_m).all(axis=1)
+            ok &= (path_distance(cand[:, 1:, :2], np.asarray(clear_path_m, float)[..., :2])
+                   >= swarm.path_clearance_m).all(axis=1)
         idx = np.flatnonzero(todo)
         pos[idx[ok]] = cand[ok]
         todo[idx[ok]] = False
@@ -88,7 +99,7 @@ def spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Generator,
           clear_path_m: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Spawn positions by ``swarm.spawn`` ("line", "random", "mixed" with ``line_share``, or "grid").
 
-    ``clear_path_m``: the leader's head-start displacement (3,) [m] that random spawns keep clear.
+    ``clear_path_m``: the leader's first path (K, 3) [m] that random spawns keep clear.
 
     Returns:
         positions (E, N, 3) [m] and a bool (E,) marking the worlds that start from the line.
