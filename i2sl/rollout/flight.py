@@ -13,7 +13,6 @@ from i2sl.errors import UserError
 from i2sl.rollout.dagger import EXPERT, HOLD, LEARNER
 from i2sl.rollout.pilot import make_pilot, pilot_command
 from i2sl.rollout.world import ReadingBuffer, World, take_off
-from i2sl.sim.dynamics import step
 from i2sl.sim.metrics import step_metrics
 
 # A follower policy maps what the world offers to (setpoints (E, F, 3) [m/s], who flew (E, F) codes).
@@ -149,5 +148,5 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
             on_progress(k)
         if not alive.any():
             break
-        state = step(world.params, state, cmd, rng)
+        state = world.physics.step(state, cmd, rng)
     return FlightEnd(steps=steps, reason=reason.astype(str), takeoff_s=takeoff_s, rejected=state.rejected)

@@ -2,19 +2,20 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from i2sl.control.readings import ReadingWindow
+from i2sl.errors import UserError
 from i2sl.flocking.config import FlockingConfig
+from i2sl.physics.interface import Physics, PhysicsFactory, reduced_physics
 from i2sl.rollout.config import LeaderConfig
 from i2sl.sensors.config import SensorConfig
 from i2sl.sensors.wireless import RadioModel, radio_model, sense, sense_links
 from i2sl.sim.config import SimConfig, SwarmConfig
-from i2sl.sim.dynamics import step
 from i2sl.sim.neighbours import Neighbours, nearest
-from i2sl.sim.state import SimParams, SwarmState, hovering, make_params
+from i2sl.sim.state import SimParams, SwarmState, make_params
 
 
 @dataclass(frozen=True, slots=True)
@@ -28,13 +29,23 @@ class World:
     leader: LeaderConfig
     params: SimParams
     radio: RadioModel
+    physics: Physics  # the engine every flight steps through (sim.engine)
 
     @classmethod
     def build(cls, *, sim: SimConfig, swarm: SwarmConfig, flocking: FlockingConfig,
-              sensor: SensorConfig, leader: LeaderConfig) -> World:
-        """Derive the simulator and radio parameters."""
+              sensor: SensorConfig, leader: LeaderConfig, physics: PhysicsFactory | None = None) -> World:
+        """Derive the simulator and radio parameters and the physics engine.
+
+        ``physics`` builds the engine (the workflow picks it with :func:`i2sl.physics.select.physics_factory`);
+        without it only ``sim.engine=reduced`` can be built here, the torch-free core.
+        """
+        if physics is None:
+            if sim.engine != "reduced":
+                raise UserError(f"sim.engine={sim.engine!r}: build this world through i2sl.workflow.build.world_from_config")
+            physics = reduced_physics
+        params = make_params(sim, swarm, leader.speed_ms)
         return cls(sim=sim, swarm=swarm, flocking=flocking, sensor=sensor, leader=leader,
-                   params=make_params(sim, swarm, leader.speed_ms), radio=radio_model(sensor))
+                   params=params, radio=radio_model(sensor), physics=physics(sim, params))
 
     @property
     def neighbour_cap(self) -> int:
@@ -112,11 +123,11 @@ def take_off(world: World, pos_ground: np.ndarray, rng: np.random.Generator) -> 
     if sim.takeoff == "instant":
         pos = pos_ground.copy()
         pos[..., 2] = sim.takeoff_altitude_m
-        return hovering(pos, world.params), np.zeros(e)
+        return world.physics.hover(pos), np.zeros(e)
     start = pos_ground.copy()
     start[..., 2] = 0.0
-    params = replace(world.params, max_speed=np.full(start.shape[1], sim.takeoff_speed_ms))
-    state = hovering(start, params)
+    physics = world.physics.with_max_speed(np.full(start.shape[1], sim.takeoff_speed_ms))
+    state = physics.hover(start)
     target = start.copy()
     target[..., 2] = sim.takeoff_altitude_m
     done_at = np.full(e, np.nan)
@@ -129,5 +140,5 @@ def take_off(world: World, pos_ground: np.ndarray, rng: np.random.Generator) -> 
         if not np.isnan(done_at).any():
             break
         sp = np.clip(1.0 * err, -sim.takeoff_speed_ms, sim.takeoff_speed_ms)
-        state = step(params, state, sp, rng)
+        state = physics.step(state, sp, rng)
     return state, np.nan_to_num(done_at, nan=sim.takeoff_timeout_s)

@@ -9,6 +9,9 @@ from i2sl.errors import check
 VEHICLE_MODELS = ("px4", "first_order")
 SPAWNS = ("line", "random", "mixed", "grid")
 TAKEOFF_MODES = ("fly", "instant")
+ENGINES = ("reduced", "rotorpy")
+RIGID_VEHICLES = ("iris", "hummingbird")
+RIGID_INTEGRATORS = ("rk4", "dopri5")
 
 
 @dataclass(kw_only=True)
@@ -54,6 +57,47 @@ class WindConfig:
 
 
 @dataclass(kw_only=True)
+class RotorPyConfig:
+    """The rigid-body reference engine (RotorPy, ``sim.engine=rotorpy``) and its PX4-like velocity loop.
+
+    The autopilot gains default to PX4's multicopter velocity controller (MPC_*), independent of
+    ``sim.vehicle`` so that fitting the reduced model never moves the reference.
+    """
+
+    vehicle: str = "iris"  # rigid-body parameter set: "iris" (PX4 Gazebo Iris) or "hummingbird" (RotorPy's)
+    dt_s: float = 0.01  # rigid-body integration step [s]; <= 0.01 and dividing the control period
+    integrator: str = "rk4"  # RotorPy integrator: "rk4" (fixed step) or "dopri5" (adaptive)
+    aero: bool = True  # parasitic drag, rotor drag and translational lift on
+    motor_noise_rad_s: float = 0.0  # rotor-speed noise std [rad/s] (RotorPy's default is 100; 0 = deterministic)
+    vel_p_xy: float = 1.8  # horizontal velocity P gain [1/s] (PX4 MPC_XY_VEL_P_ACC)
+    vel_i_xy: float = 0.4  # horizontal velocity I gain [1/s^2] (PX4 MPC_XY_VEL_I_ACC)
+    vel_p_z: float = 4.0  # vertical velocity P gain [1/s] (PX4 MPC_Z_VEL_P_ACC)
+    vel_i_z: float = 2.0  # vertical velocity I gain [1/s^2] (PX4 MPC_Z_VEL_I_ACC)
+    tilt_max_deg: float = 35.0  # tilt limit [deg] (PX4 MPC_TILTMAX_AIR)
+    acc_max_xy: float = 3.0  # horizontal acceleration limit [m/s^2] (PX4 MPC_ACC_HOR)
+    acc_max_up: float = 4.0  # upward acceleration limit [m/s^2] (PX4 MPC_ACC_UP_MAX)
+    acc_max_down: float = 3.0  # downward acceleration limit [m/s^2] (PX4 MPC_ACC_DOWN_MAX)
+    gust: bool = False  # RotorPy's batched Dryden gusts (one gust per world, shared by its agents)
+    gust_mean_ms: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # mean wind [m/s], world frame
+    gust_sigma_ms: float = 0.5  # Dryden turbulence intensity sigma of each axis [m/s]
+    gust_altitude_m: float = 45.0  # altitude that sets the Dryden length scales [m]
+
+    def __post_init__(self) -> None:
+        check(self.vehicle in RIGID_VEHICLES, "sim.rotorpy.vehicle", self.vehicle, f"must be one of {RIGID_VEHICLES}")
+        check(self.integrator in RIGID_INTEGRATORS, "sim.rotorpy.integrator", self.integrator,
+              f"must be one of {RIGID_INTEGRATORS}")
+        check(0 < self.dt_s <= 0.01, "sim.rotorpy.dt_s", self.dt_s, "must be in (0, 0.01]")
+        check(self.motor_noise_rad_s >= 0, "sim.rotorpy.motor_noise_rad_s", self.motor_noise_rad_s, "must be >= 0")
+        for name in ("vel_p_xy", "vel_p_z", "acc_max_xy", "acc_max_up", "acc_max_down", "gust_altitude_m"):
+            check(getattr(self, name) > 0, f"sim.rotorpy.{name}", getattr(self, name), "must be > 0")
+        for name in ("vel_i_xy", "vel_i_z"):
+            check(getattr(self, name) >= 0, f"sim.rotorpy.{name}", getattr(self, name), "must be >= 0")
+        check(0 < self.tilt_max_deg < 90, "sim.rotorpy.tilt_max_deg", self.tilt_max_deg, "must be in (0, 90)")
+        check(len(self.gust_mean_ms) == 3, "sim.rotorpy.gust_mean_ms", self.gust_mean_ms, "must have 3 components")
+        check(self.gust_sigma_ms >= 0, "sim.rotorpy.gust_sigma_ms", self.gust_sigma_ms, "must be >= 0")
+
+
+@dataclass(kw_only=True)
 class SimConfig:
     """Rates, take-off and the collision/separation rules of the world."""
 
@@ -67,12 +111,19 @@ class SimConfig:
     separation_distance_m: float = 30.0  # a follower pair farther than this is separated [m] (paper §2.1)
     vehicle: VehicleConfig = field(default_factory=VehicleConfig)
     wind: WindConfig = field(default_factory=WindConfig)
+    engine: str = "reduced"  # physics: "reduced" (vehicle above, numpy) or "rotorpy" (rigid body, below)
+    rotorpy: RotorPyConfig = field(default_factory=RotorPyConfig)
 
     def __post_init__(self) -> None:
         check(self.control_hz > 0, "sim.control_hz", self.control_hz, "must be > 0")
         check(self.physics_hz > 0, "sim.physics_hz", self.physics_hz, "must be > 0")
         check(self.physics_hz % self.control_hz == 0, "sim.physics_hz", self.physics_hz,
               f"must be a whole multiple of sim.control_hz={self.control_hz}")
+        check(self.engine in ENGINES, "sim.engine", self.engine, f"must be one of {ENGINES}")
+        if self.engine == "rotorpy":
+            ratio = 1.0 / (self.control_hz * self.rotorpy.dt_s)
+            check(abs(ratio - round(ratio)) < 1e-9, "sim.rotorpy.dt_s", self.rotorpy.dt_s,
+                  f"must divide the control period 1/sim.control_hz={1.0 / self.control_hz}")
         check(self.takeoff in TAKEOFF_MODES, "sim.takeoff", self.takeoff, f"must be one of {TAKEOFF_MODES}")
         check(self.takeoff_altitude_m > 0, "sim.takeoff_altitude_m", self.takeoff_altitude_m, "must be > 0")
         check(self.takeoff_speed_ms > 0, "sim.takeoff_speed_ms", self.takeoff_speed_ms, "must be > 0")

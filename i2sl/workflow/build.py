@@ -6,12 +6,14 @@ from i2sl.config.schema import I2SLConfig
 from i2sl.control.interface import ReadingsController, TruthController
 from i2sl.errors import UserError
 from i2sl.flocking.controllers import InvertedReynoldsController, OracleController
+from i2sl.physics.select import physics_factory
 from i2sl.rollout.world import World
 
 
 def world_from_config(cfg: I2SLConfig) -> World:
     """The world of an experiment config."""
-    return World.build(sim=cfg.sim, swarm=cfg.swarm, flocking=cfg.flocking, sensor=cfg.sensor, leader=cfg.leader)
+    return World.build(sim=cfg.sim, swarm=cfg.swarm, flocking=cfg.flocking, sensor=cfg.sensor, leader=cfg.leader,
+                       physics=physics_factory(cfg.sim))
 
 
 def make_controller(cfg: I2SLConfig, world: World, name: str | None = None,
