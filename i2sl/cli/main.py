@@ -60,6 +60,27 @@ def zigzag(overrides: Overrides = None) -> None:
 
 
 @app.command()
+def fidelity(overrides: Overrides = None) -> None:
+    """Compare the reduced model's velocity steps and turn with RotorPy's (fit it if rise times differ > 10 %)."""
+    from i2sl.workflow.artifacts import atomic_dir
+    from i2sl.workflow.fidelity import run_fidelity
+
+    def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
+        final = out_dir(cfg, run)
+        with atomic_dir(final) as tmp:
+            (tmp / "config.yaml").write_text(config_yaml)
+            s = run_fidelity(cfg, tmp, on_progress=lambda what: console.print(f"flying {what}"))
+        run.add_output("fidelity", final)
+        run.log_metrics({"rise_gap": s["rise_gap"], **({"fitted_rise_gap": s["fitted_rise_gap"]} if "fitted_rise_gap" in s else {})})
+        console.print((final / "fidelity.md").read_text())
+        if "fitted_vehicle" in s:
+            console.print(f"fitted reduced model (rise gap {s['rise_gap']:.0%} -> {s['fitted_rise_gap']:.0%}): {s['fitted_vehicle']}")
+        console.print(f"output: {final}")
+
+    run_command("fidelity", overrides, body)
+
+
+@app.command()
 def collect(overrides: Overrides = None,
             resume: Annotated[bool, typer.Option("--resume", help="continue an interrupted collection from its finished shards")] = False,
             assemble: Annotated[bool, typer.Option("--assemble", help="fly nothing: commit the shards cluster jobs finished")] = False) -> None:

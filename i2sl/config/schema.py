@@ -68,6 +68,23 @@ class ReportConfig:
 
 
 @dataclass(kw_only=True)
+class FidelityConfig:
+    """The response comparison of the reduced model with RotorPy (i2sl fidelity)."""
+
+    pre_s: float = 10.0  # settled pre-phase before each setpoint change [s] (the turn's 1 m/s settles)
+    duration_s: float = 10.0  # response window after the change [s]
+    settle_band: float = 0.05  # settling band as a fraction of the step (0.05 = 5 %)
+    rise_tolerance: float = 0.10  # largest relative rise-time gap accepted before fitting
+    fit: bool = True  # fit the reduced model's velocity gains and lags to RotorPy if a gap exceeds it
+
+    def __post_init__(self) -> None:
+        check(self.pre_s > 0, "fidelity.pre_s", self.pre_s, "must be > 0")
+        check(self.duration_s > 0, "fidelity.duration_s", self.duration_s, "must be > 0")
+        check(0 < self.settle_band < 1, "fidelity.settle_band", self.settle_band, "must be in (0, 1)")
+        check(self.rise_tolerance > 0, "fidelity.rise_tolerance", self.rise_tolerance, "must be > 0")
+
+
+@dataclass(kw_only=True)
 class I2SLConfig:
     """Everything one i2sl command needs."""
 
@@ -88,6 +105,7 @@ class I2SLConfig:
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
     report: ReportConfig = field(default_factory=ReportConfig)
+    fidelity: FidelityConfig = field(default_factory=FidelityConfig)
 
     def __post_init__(self) -> None:
         check(self.controller in CONTROLLERS, "controller", self.controller, f"must be one of {CONTROLLERS}")

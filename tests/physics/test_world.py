@@ -74,7 +74,7 @@ def test_dt_must_divide_the_control_period() -> None:
     (["zigzag", "sim=rotorpy_gusty", "sim.rotorpy.gust_sigma_ms=-1"], "sim.rotorpy.gust_sigma_ms=-1"),
     (["zigzag", "sim=rotorpy", "sim.rotorpy.vehicle=nope"], "sim.rotorpy.vehicle='nope': must be one of"),
     (["zigzag", "sim=rotorpy", "sim.engine=bullet"], "sim.engine='bullet': must be one of"),
-    (["fidelity", "fidelity.engines=[reduced,nope]"], "fidelity.engines"),
+    (["fidelity", "fidelity.settle_band=2"], "fidelity.settle_band=2.0: must be in (0, 1)"),
 ])
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(argv, needle, tmp_path, monkeypatch) -> None:
     from i2sl.cli.main import app
