@@ -72,7 +72,7 @@ def fidelity(overrides: Overrides = None) -> None:
             s = run_fidelity(cfg, tmp, on_progress=lambda what: console.print(f"flying {what}"))
         run.add_output("fidelity", final)
         run.log_metrics({"rise_gap": s["rise_gap"], **({"fitted_rise_gap": s["fitted_rise_gap"]} if "fitted_rise_gap" in s else {})})
-        console.print((final / "fidelity.md").read_text())
+        console.print((final / "fidelity.md").read_text(), markup=False)
         if "fitted_vehicle" in s:
             console.print(f"fitted reduced model (rise gap {s['rise_gap']:.0%} -> {s['fitted_rise_gap']:.0%}): {s['fitted_vehicle']}")
         console.print(f"output: {final}")

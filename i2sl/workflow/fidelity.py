@@ -57,8 +57,9 @@ def _rise_gap(a: dict, ref: dict) -> float:
 def fit_reduced(cfg: I2SLConfig, t: np.ndarray, ref_vel: np.ndarray, ref: dict) -> VehicleConfig:
     """Fit the reduced model's velocity gains and lags to RotorPy's responses.
 
-    Least squares in log-parameters on the relative rise-time errors of every manoeuvre plus the
-    velocity traces (weighted so a 0.1 m/s RMS trace error counts like a 10 % rise-time error).
+    Least squares in log-parameters on the relative rise-time errors of every manoeuvre (the bar)
+    plus the velocity traces at a fifth of that weight (a 0.1 m/s RMS trace error counts like a
+    2 % rise-time error), which keeps the shape of the response from drifting.
     """
     from scipy.optimize import least_squares  # a RotorPy dependency
 
@@ -66,7 +67,7 @@ def fit_reduced(cfg: I2SLConfig, t: np.ndarray, ref_vel: np.ndarray, ref: dict) 
     x0 = np.log([getattr(base, k) for k in FITTED])
     names = list(ref)
     rise_ref = np.array([ref[k]["rise_s"] for k in names])
-    scale = 1.0 / np.sqrt(ref_vel.size)
+    scale = 0.2 / np.sqrt(ref_vel.size)
 
     def vehicle(x: np.ndarray) -> VehicleConfig:
         return replace(base, **{k: float(v) for k, v in zip(FITTED, np.exp(x), strict=True)})
@@ -78,7 +79,7 @@ def fit_reduced(cfg: I2SLConfig, t: np.ndarray, ref_vel: np.ndarray, ref: dict) 
         rise = np.array([m[k]["rise_s"] for k in names])
         return np.concatenate([rise / rise_ref - 1.0, (vel - ref_vel).ravel() * scale])
 
-    sol = least_squares(residual, x0, bounds=(x0 - 3.0, x0 + 3.0), diff_step=1e-3, max_nfev=60)
+    sol = least_squares(residual, x0, bounds=(x0 - 3.0, x0 + 3.0), diff_step=1e-3, max_nfev=120)
     return vehicle(sol.x)
 
 

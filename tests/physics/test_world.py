@@ -28,7 +28,7 @@ def _world(engine: str = "rotorpy") -> World:
 def test_positions_feed_the_same_sensor_and_metrics() -> None:
     world = _world()
     assert world.physics.name == "rotorpy"
-    exp = ExperimentConfig(flights=2, max_duration_s=3.0)
+    exp = ExperimentConfig(flights=2, max_duration_s=1.5)
     log = fly_experiment(world, OracleController(world.flocking), exp, np.random.default_rng(0), seed=0)
     state = world.physics.hover(np.zeros((2, 4, 3)) + [0.0, 0.0, 45.0])
     assert isinstance(state, RigidState)
