@@ -57,11 +57,13 @@ def _rise_gap(a: dict, ref: dict) -> float:
 def fit_reduced(cfg: I2SLConfig, t: np.ndarray, ref_vel: np.ndarray, ref: dict) -> VehicleConfig:
     """Fit the reduced model's velocity gains and lags to RotorPy's responses.
 
-    Least squares in log-parameters on the relative rise-time errors of every manoeuvre (the bar)
-    plus the velocity traces at a fifth of that weight (a 0.1 m/s RMS trace error counts like a
-    2 % rise-time error), which keeps the shape of the response from drifting.
+    Two stages in log-parameters: least squares on the relative rise-time errors of every
+    manoeuvre plus the velocity traces at a fifth of that weight (a 0.1 m/s RMS trace error counts
+    like a 2 % rise-time error, which keeps the response's shape from drifting); then Nelder-Mead
+    on the worst rise-time error (the bar is a bound on every manoeuvre, not on their sum) plus
+    the same trace term.
     """
-    from scipy.optimize import least_squares  # a RotorPy dependency
+    from scipy.optimize import least_squares, minimize  # RotorPy dependencies
 
     base = cfg.sim.vehicle
     x0 = np.log([getattr(base, k) for k in FITTED])
@@ -72,15 +74,23 @@ def fit_reduced(cfg: I2SLConfig, t: np.ndarray, ref_vel: np.ndarray, ref: dict) 
     def vehicle(x: np.ndarray) -> VehicleConfig:
         return replace(base, **{k: float(v) for k, v in zip(FITTED, np.exp(x), strict=True)})
 
-    def residual(x: np.ndarray) -> np.ndarray:
-        sim = replace(cfg.sim, vehicle=vehicle(x))
+    def errors(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        sim = replace(cfg.sim, vehicle=vehicle(np.clip(x, x0 - 3.0, x0 + 3.0)))
         tt, vel = _fly(cfg, _engine(sim, "reduced"))
         m = _table(tt, vel, cfg.fidelity.settle_band)
         rise = np.array([m[k]["rise_s"] for k in names])
-        return np.concatenate([rise / rise_ref - 1.0, (vel - ref_vel).ravel() * scale])
+        return np.nan_to_num(rise / rise_ref - 1.0, nan=10.0), (vel - ref_vel).ravel() * scale
 
-    sol = least_squares(residual, x0, bounds=(x0 - 3.0, x0 + 3.0), diff_step=1e-3, max_nfev=120)
-    return vehicle(sol.x)
+    def residual(x: np.ndarray) -> np.ndarray:
+        return np.concatenate(errors(x))
+
+    def worst(x: np.ndarray) -> float:
+        rise, trace = errors(x)
+        return float(np.abs(rise).max() + np.sqrt(np.sum(trace ** 2)))
+
+    ls = least_squares(residual, x0, bounds=(x0 - 3.0, x0 + 3.0), diff_step=1e-3, max_nfev=60)
+    nm = minimize(worst, ls.x, method="Nelder-Mead", options={"maxfev": 120, "xatol": 1e-3, "fatol": 1e-4})
+    return vehicle(np.clip(nm.x, x0 - 3.0, x0 + 3.0))
 
 
 def _markdown(tables: dict[str, dict], band: float) -> str:
@@ -121,7 +131,8 @@ def plot_responses(path: Path, t: np.ndarray, traces: dict[str, np.ndarray]) -> 
 def run_fidelity(cfg: I2SLConfig, out: Path, on_progress: Callable[[str], None] | None = None) -> dict:
     """Fly the manoeuvres on the reduced model (``cfg.sim.vehicle``) and RotorPy (``cfg.sim.rotorpy``).
 
-    Writes ``fidelity.json``, ``fidelity.md`` and ``fidelity.png`` into ``out``; with a rise-time
+    Writes ``fidelity.json``, ``fidelity.md``, ``fidelity.png`` and the velocity traces
+    ``responses.npz`` (t (T,), per engine (T, M, 3) [m/s]) into ``out``; with a rise-time
     gap above the tolerance (and ``fidelity.fit``), also the fitted vehicle (``fitted_vehicle.yaml``).
 
     Returns:
@@ -153,6 +164,8 @@ def run_fidelity(cfg: I2SLConfig, out: Path, on_progress: Callable[[str], None] 
         write_text_atomic(out / "fitted_vehicle.yaml", "vehicle:\n" + "".join(
             f"  {k}: {v}\n" for k, v in summary["fitted_vehicle"].items()))
     summary["tables"] = tables
+    np.savez_compressed(out / "responses.npz", t=t, manoeuvres=np.array([mv.name for mv in MANOEUVRES]),
+                        **{k.replace(" ", "_").replace("(", "").replace(")", ""): v for k, v in traces.items()})
     write_text_atomic(out / "fidelity.json", json.dumps(summary, indent=2, allow_nan=True))
     write_text_atomic(out / "fidelity.md", _markdown(tables, band))
     plot_responses(out / "fidelity.png", t, traces)

@@ -85,3 +85,16 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(argv, needle, tmp_path,
     assert res.exit_code == 2, res.output
     assert len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0], res.output
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_sim_options_select_the_engines() -> None:
+    from i2sl.config.compose import load_config
+
+    rp, _ = load_config(["sim=rotorpy"])
+    gusty, _ = load_config(["sim=rotorpy_gusty"])
+    default, _ = load_config([])
+    assert (rp.sim.engine, rp.sim.takeoff, rp.sim.rotorpy.gust, rp.sim.rotorpy.motor_noise_rad_s) == (
+        "rotorpy", "instant", False, 0.0)
+    assert rp.sim.rotorpy.dt_s <= 0.01 and rp.sim.rotorpy.aero and rp.sim.rotorpy.vehicle == "iris"
+    assert gusty.sim.engine == "rotorpy" and gusty.sim.rotorpy.gust and gusty.sim.rotorpy.gust_sigma_ms == 0.5
+    assert default.sim.engine == "reduced"
