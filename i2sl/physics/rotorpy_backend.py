@@ -9,7 +9,7 @@ a bare P loop (k_v = 10 1/s) without integral or envelope, so a 2 m/s step would
 20 m/s^2 (about 64° of tilt); that is not how an autopilot tracks velocity.
 
 Gusts (``sim.rotorpy.gust``): RotorPy's ``BatchedDrydenGust``, one gust per world shared by its
-agents (the Dryden length scales at 45 m, ~50-180 m, exceed the swarm). Its filter memory is
+agents (Dryden length scales of metres to hundreds of metres exceed the swarm). Its filter memory is
 carried in the state and its torch random draws are seeded from the step's numpy generator in a
 forked torch RNG, so ``step`` stays a pure function of (state, setpoints, rng).
 """
@@ -52,6 +52,35 @@ class RigidState(SwarmState):
     gust: np.ndarray = field(default=None)
 
 
+def dryden_intensity(sigma_ms: float, altitude_m: float, dt: float) -> np.ndarray:
+    """RotorPy Dryden intensities (3,) whose gusts have stationary standard deviation ``sigma_ms``.
+
+    RotorPy's ``BatchedGustModel`` drives its Tustin-discretised Dryden filter (airspeed V = 1 m/s,
+    MIL-F-8785C length scales at ``altitude_m``) with one uniform(-1, 1) sample per step, without
+    the 1/sqrt(dt) of a white-noise density, so its ``sig_wind`` is not the resulting standard
+    deviation (at dt 0.01 s it gives about 2 % of it). The filter is linear in sig_wind, so the
+    stationary std of intensity 1 is sqrt(sum h_k^2 / 3) over its impulse response h.
+    """
+    from scipy.signal import lfilter
+
+    lz = altitude_m  # [m], the expressions of rotorpy.wind.dryden_utils.BatchedDrydenWind
+    lx = 3.281 * lz / ((0.177 + 0.000823 * 3.281 * lz) ** 1.2) / 3.281
+    out = np.empty(3)
+    for i, length in enumerate((lx, lx, lz)):
+        v = 1.0
+        b_, c_ = 2 * np.sqrt(3.0) * length / v, 2 * length / v
+        alpha = np.sqrt(2 * length / np.pi / v)
+        beta, delta, gamma = alpha * b_, 2 * c_, c_ * c_
+        c1 = 1.0 + 2 * delta / dt + 4 * gamma / dt ** 2
+        num = np.array([alpha + 2 * beta / dt, 2 * alpha, alpha - 2 * beta / dt]) / c1
+        den = np.array([1.0, (2.0 - 8 * gamma / dt ** 2) / c1, (1.0 - 2 * delta / dt + 4 * gamma / dt ** 2) / c1])
+        impulse = np.zeros(int(40 * c_ / dt) + 1000)
+        impulse[0] = 1.0
+        h = lfilter(num, den, impulse)
+        out[i] = sigma_ms / np.sqrt(np.sum(h ** 2) / 3.0)
+    return out
+
+
 def _t(a: np.ndarray) -> torch.Tensor:
     return torch.from_numpy(np.ascontiguousarray(a, dtype=np.float64))
 
@@ -88,9 +117,13 @@ class RotorPyPhysics:
     def _gust(self, e: int) -> BatchedDrydenGust:
         if ("gust", e) not in self._cache:
             mean = torch.tensor([self.cfg.gust_mean_ms] * e, dtype=torch.float64)
-            sigma = torch.full((e, 3), self.cfg.gust_sigma_ms, dtype=torch.float64)
+            sig = dryden_intensity(self.cfg.gust_sigma_ms, self.cfg.gust_altitude_m, self.cfg.dt_s)
+            sigma = torch.tensor(np.tile(sig, (e, 1)), dtype=torch.float64)
+            # a float64 altitude: RotorPy's default float32 one puts the filter's near-unit poles in
+            # float32 (its coefficients reach 4 L^2 / dt^2 ~ 1e7) and visibly changes the gust variance
+            alt = torch.full((e,), self.cfg.gust_altitude_m, dtype=torch.float64)
             self._cache["gust", e] = BatchedDrydenGust(dt=self.cfg.dt_s, avg_wind=mean, sig_wind=sigma,
-                                                       altitude=self.cfg.gust_altitude_m, device=_CPU)
+                                                       altitude=alt, device=_CPU)
         return self._cache["gust", e]
 
     @staticmethod

@@ -79,8 +79,8 @@ class RotorPyConfig:
     acc_max_down: float = 3.0  # downward acceleration limit [m/s^2] (PX4 MPC_ACC_DOWN_MAX)
     gust: bool = False  # RotorPy's batched Dryden gusts (one gust per world, shared by its agents)
     gust_mean_ms: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # mean wind [m/s], world frame
-    gust_sigma_ms: float = 0.5  # Dryden turbulence intensity sigma of each axis [m/s]
-    gust_altitude_m: float = 45.0  # altitude that sets the Dryden length scales [m]
+    gust_sigma_ms: float = 0.5  # stationary std of each Dryden gust component [m/s] (RotorPy's intensity is scaled to it)
+    gust_altitude_m: float = 2.0  # altitude of the Dryden length scales [m] (RotorPy's default: 2-15 m, seconds at 1 m/s)
 
     def __post_init__(self) -> None:
         check(self.vehicle in RIGID_VEHICLES, "sim.rotorpy.vehicle", self.vehicle, f"must be one of {RIGID_VEHICLES}")
