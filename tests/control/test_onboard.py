@@ -14,10 +14,10 @@ import torch
 from i2sl.config.compose import load_config
 from i2sl.control.controller_file import META_KEY, load_controller_file
 from i2sl.control.interface import ReadingsController
+from i2sl.control.inverted import InvertedController
 from i2sl.control.onboard import OnboardController, load_onboard_net
 from i2sl.control.readings import ReadingWindow
 from i2sl.errors import UserError
-from i2sl.control.inverted import InvertedController
 from i2sl.policy.config import ModelConfig
 from i2sl.policy.controller import LearnedController
 from i2sl.policy.export import export_net
