@@ -5,7 +5,7 @@ r_max_m: 100.0
 vmax_ms: 2.0
 reynolds_safe:
   k_sep: 3.0
-  k_sep_leader: 3.0
+  k_sep_leader: 5.0
   r_sep_m: 4.0
   k_coh: 0.3
   k_mig: 1.0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from i2sl.errors import UserError
 from i2sl.sim.config import SwarmConfig
 
 
@@ -90,7 +91,9 @@ def random_spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Gen
         pos[idx[ok]] = cand[ok]
         todo[idx[ok]] = False
     if todo.any():
-        raise RuntimeError("random spawn: could not place the swarm; enlarge swarm.random_radius_m")
+        raise UserError(f"swarm.spawn=random: could not place {swarm.followers} followers {swarm.random_min_gap_m} m "
+                        f"apart within swarm.random_radius_m={swarm.random_radius_m} (and "
+                        f"swarm.path_clearance_m={swarm.path_clearance_m} off the leader's path); enlarge the radius")
     pos[:, :, 2] = z_m
     return pos
 
@@ -112,6 +115,8 @@ def spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Generator,
         line = np.zeros(worlds, dtype=bool)
     else:
         line = rng.random(worlds) < swarm.line_share
-    pos = random_spawn(worlds, swarm, z_m, rng, clear_path_m=clear_path_m)
+    pos = np.empty((worlds, swarm.agents, 3))
+    if (~line).any():  # only the worlds that do not start from the line draw a random spawn
+        pos[~line] = random_spawn(int((~line).sum()), swarm, z_m, rng, clear_path_m=clear_path_m)
     pos[line] = line_spawn(int(line.sum()), swarm, z_m)
     return pos, line
