@@ -123,8 +123,9 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
     reason = np.full(e, "time", dtype=object)
     done_since = np.full(e, -1, dtype=np.int64)
     tail_k = int(round(tail_s / dt))
+    sensor_state = None  # per-link radio state of stateful profiles, threaded through the steps
     for k in range(max_k):
-        readings = world.sense(state.pos, rng)  # (E, F, N, 4), a fresh array each step
+        readings, sensor_state = world.sense_step(state.pos, sensor_state, rng)  # (E, F, N, 4), fresh each step
         window = buffer.push(readings)
         pilot, lead_cmd = pilot_command(pilot, state.pos[:, 0, :])
         cmd = np.zeros((e, n, 3))

@@ -7,9 +7,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from i2sl.control.readings import ReadingWindow
+from i2sl.errors import UserError
 from i2sl.flocking.config import FlockingConfig
 from i2sl.rollout.config import LeaderConfig
+from i2sl.sensors.channel import SensorState
 from i2sl.sensors.config import SensorConfig
+from i2sl.sensors.step import sense_step
 from i2sl.sensors.wireless import RadioModel, radio_model, sense, sense_links
 from i2sl.sim.config import SimConfig, SwarmConfig
 from i2sl.sim.dynamics import step
@@ -64,6 +67,21 @@ class World:
         links = np.concatenate([np.zeros((e, f, 1), dtype=np.int64), nb.index + 1], axis=2)  # agent ids
         lost = np.concatenate([np.zeros((e, f, 1), dtype=bool), ~nb.valid], axis=2)
         return sense_links(self.sensor, self.radio, pos, links, lost, rng)
+
+
+    def sense_step(self, pos: np.ndarray, state: SensorState | None,
+                   rng: np.random.Generator) -> tuple[np.ndarray, SensorState | None]:
+        """Readings of positions (E, N, 3) and the next sensor state (None at a flight's start).
+
+        Memoryless profiles give exactly :meth:`sense` (state stays None); stateful ones (per-link
+        shadowing, packet clocks, CSI hardware) need every follower's link to every agent.
+        """
+        if not self.sensor.stateful:
+            return self.sense(pos, rng), None
+        if self.neighbour_cap:
+            raise UserError(f"sensor={self.sensor.profile} keeps per-link state and reads every agent; "
+                            f"set flocking.max_neighbours=0 (now {self.flocking.max_neighbours})")
+        return sense_step(self.sensor, self.radio, pos, state, self.sim.control_dt, rng)
 
 
 class ReadingBuffer:

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from i2sl.control.readings import AZ, EL, RSS, VALID
+from i2sl.sensors.channel import rician_mean_db
 from i2sl.sensors.config import SensorConfig
 
 SPEED_OF_LIGHT = 299_792_458.0  # [m/s]
@@ -26,7 +27,8 @@ class RadioModel:
         n_los, n_nlos: path-loss exponents.
         floor_m: distance floor of the log term [m].
         sensitivity_dbm: readings below are lost [dBm].
-        noise_mean_db: mean loss added by the noise (folded normal: sigma sqrt(2/pi)) [dB].
+        noise_mean_db: mean loss added by the noise (folded normal: sigma sqrt(2/pi); Rician
+            fading: -E[10 log10 |h|^2]) [dB].
     """
 
     p0_dbm: float
@@ -42,6 +44,8 @@ def radio_model(cfg: SensorConfig) -> RadioModel:
     lam = SPEED_OF_LIGHT / (cfg.frequency_mhz * 1e6)
     p0 = cfg.tx_power_dbm + cfg.tx_gain_dbi + cfg.rx_gain_dbi + 20 * np.log10(lam) - 20 * np.log10(4 * np.pi)
     mean = cfg.noise_sigma_db * np.sqrt(2 / np.pi) if cfg.noise_model == "folded" else 0.0
+    if cfg.fading == "rician" and cfg.family == "wifi":
+        mean -= rician_mean_db(cfg.rician_k)  # fading in dB has a negative mean (Jensen): add it back
     return RadioModel(p0_dbm=float(p0), n_los=cfg.path_loss_exp, n_nlos=cfg.nlos_path_loss_exp,
                       floor_m=cfg.floor_m, sensitivity_dbm=cfg.sensitivity_dbm, noise_mean_db=float(mean))
 
@@ -142,6 +146,20 @@ def _readings(cfg: SensorConfig, radio: RadioModel, rel: list[np.ndarray], nlos:
         rss = rss - np.abs(rng.standard_normal(shape)) * cfg.noise_sigma_db
     elif cfg.noise_model == "gaussian" and cfg.noise_sigma_db > 0:
         rss = rss + rng.standard_normal(shape) * cfg.noise_sigma_db
+    az, el = noisy_angles(cfg, x, y, z, dist, rng)
+    valid = rss >= cfg.sensitivity_dbm
+    valid &= ~lost
+    return pack(cfg, rss, az, el, valid)
+
+
+def noisy_angles(cfg: SensorConfig, x: np.ndarray, y: np.ndarray, z: np.ndarray, dist: np.ndarray,
+                 rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Azimuth in [0, 2 pi) and elevation [rad] of links (...), with Gaussian noise and outliers.
+
+    Azimuth and elevation get N(0, aoa_sigma_deg); a fraction ``aoa_outlier_rate`` of azimuths
+    is off by a uniform magnitude in [aoa_outlier_min_deg, aoa_outlier_max_deg] of random sign.
+    """
+    shape = x.shape
     az = np.arctan2(y, x)
     el = np.arcsin(np.clip(z / np.maximum(dist, 1e-9), -1.0, 1.0))
     noisy = cfg.aoa_sigma_deg > 0 or cfg.aoa_outlier_rate > 0
@@ -159,9 +177,12 @@ def _readings(cfg: SensorConfig, radio: RadioModel, rel: list[np.ndarray], nlos:
         az = np.mod(az, 2 * np.pi)
     else:  # arctan2 is in [-pi, pi]: the same numbers as np.mod(az, 2 pi), without its cost (+0.0: no -0)
         az = np.where(az < 0.0, az + 2 * np.pi, az) + 0.0
-    valid = rss >= cfg.sensitivity_dbm
-    valid &= ~lost
-    out = np.empty((*shape, 4), dtype=np.float32)
+    return az, el
+
+
+def pack(cfg: SensorConfig, rss: np.ndarray, az: np.ndarray, el: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """(..., 4) float32 readings; lost links carry the sensitivity as RSS and 0 angles (all finite)."""
+    out = np.empty((*rss.shape, 4), dtype=np.float32)
     out[..., RSS] = np.where(valid, rss, cfg.sensitivity_dbm)
     out[..., AZ] = np.where(valid, az, 0.0)
     out[..., EL] = np.where(valid, el, 0.0)
