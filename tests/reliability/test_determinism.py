@@ -40,6 +40,16 @@ def test_shards_give_the_same_hash_however_many_run_at_once(cli, tmp_path) -> No
     assert one["extra"]["shards"] == 2 and len(one["tables"]["samples"]["files"]) == 2
 
 
+@pytest.mark.parametrize("sensor", ["realistic", "uwb", "csi"])
+def test_stateful_radios_give_the_same_hash_in_parallel_shards(sensor, cli, tmp_path) -> None:
+    """Per-link radio state (shadowing, packet clocks, CSI hardware) is per shard and seeded: twice -> same hash."""
+    small = ["iteration.episodes=4", "iteration.worlds=2", "experiment.max_duration_s=5"]
+    a = _collect(cli, tmp_path / "a", f"sensor={sensor}", "collect.shards=2", "collect.jobs=2", *small)
+    b = _collect(cli, tmp_path / "b", f"sensor={sensor}", "collect.shards=2", "collect.jobs=1", *small)
+    c = _collect(cli, tmp_path / "c", f"sensor={sensor}", "collect.shards=2", "collect.jobs=2", "seed=1", *small)
+    assert a["content_hash"] == b["content_hash"] != c["content_hash"]
+
+
 def test_learner_in_the_loop_is_deterministic_across_processes(cli, tmp_path) -> None:
     """Iteration 2 (torch inference in the loop): in-process vs two loky workers."""
     import torch
