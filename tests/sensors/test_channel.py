@@ -153,3 +153,22 @@ def test_link_geometry_is_antisymmetric():
     pos = np.random.default_rng(8).uniform(-5, 5, (2, 4, 3))
     g = link_geometry(pos)
     assert np.allclose(g, -np.swapaxes(g, 1, 2)) and np.allclose(g[0, 1, 3], pos[0, 3] - pos[0, 1])
+
+
+def test_world_threads_the_state_and_refuses_the_cut_off():
+    from i2sl.errors import UserError
+    from i2sl.flocking.config import FlockingConfig
+    from i2sl.rollout.config import LeaderConfig
+    from i2sl.rollout.world import World
+    from i2sl.sim.config import SimConfig, SwarmConfig
+
+    cfg = SensorConfig(**REALISTIC)
+    pos = np.random.default_rng(9).uniform(-5, 5, (2, 10, 3))
+    world = World.build(sim=SimConfig(), swarm=SwarmConfig(followers=9), flocking=FlockingConfig(),
+                        sensor=cfg, leader=LeaderConfig())
+    r, st = world.sense_step(pos, None, np.random.default_rng(0))
+    assert r.shape == (2, 9, 10, 4) and st is not None and st.shadow_db.shape == (2, 10, 10)
+    cut = World.build(sim=SimConfig(), swarm=SwarmConfig(followers=9), flocking=FlockingConfig(max_neighbours=3),
+                      sensor=cfg, leader=LeaderConfig())
+    with pytest.raises(UserError, match="flocking.max_neighbours=0"):
+        cut.sense_step(pos, None, np.random.default_rng(0))
