@@ -160,8 +160,9 @@ class SensorConfig:
                - 10 n log10(max(d, floor_m))
 
     with ``n = path_loss_exp`` in line of sight and ``nlos_path_loss_exp`` when the straight link
-    crosses an obstacle box. The profiles under ``conf/sensor/`` set ``paper``, ``realistic`` and
-    ``ideal`` values.
+    crosses an obstacle box. The profiles under ``conf/sensor/`` set ``paper``, ``ideal``,
+    ``realistic_v1`` (memoryless), and ``realistic`` (air-to-air Wi-Fi), ``uwb`` and ``csi``
+    (stateful: see :mod:`i2sl.sensors.step`).
     """
 
     profile: str = "paper"  # profile name, informative (the numbers below are what count)
@@ -173,7 +174,8 @@ class SensorConfig:
     path_loss_exp: float = 6.0  # path-loss exponent n in line of sight (Gazebo: 6)
     nlos_path_loss_exp: float = 12.0  # path-loss exponent when an obstacle blocks the link (Gazebo: 12)
     floor_m: float = 1.0  # distances below this read as this (Gazebo: max(d, 1)) [m]
-    noise_model: str = "folded"  # "folded" (|N(0, s)|, always a loss: Gazebo), "gaussian" (zero mean), "none"
+    noise_model: str = "folded"  # "folded" (|N(0, s)|, always a loss: Gazebo), "gaussian" (zero mean, i.i.d.),
+    # "correlated" (zero mean, Gudmundson AR(1) over each link's relative displacement), "none"
     noise_sigma_db: float = 6.0  # shadowing standard deviation [dB]
     aoa_sigma_deg: float = 0.0  # azimuth/elevation noise standard deviation [deg] (paper: exact ray sensor)
     aoa_outlier_rate: float = 0.0  # probability that a reading's angles are NLOS outliers
