@@ -14,7 +14,7 @@ from i2sl.config.compose import load_config
 from i2sl.control.interface import ReadingsController
 from i2sl.control.readings import ReadingWindow
 from i2sl.flocking.controllers import OracleController
-from i2sl.flocking.reynolds import flocking_command
+from i2sl.flocking.experts import expert_command
 from i2sl.rollout.collect import Chunk, collect_batch
 from i2sl.rollout.dagger import EXPERT, HOLD, LEARNER, DaggerPolicy
 from i2sl.workflow.build import world_from_config
@@ -81,13 +81,13 @@ def test_labels_equal_oracle_recomputed_from_flight_positions(collection) -> Non
     np.testing.assert_array_equal(s_ep, f_ep)
     np.testing.assert_array_equal(s_step, f_step)
     np.testing.assert_array_equal(frows["agent"][0], np.arange(f + 1))
-    oracle = flocking_command(cfg.flocking, frows["pos"])  # eq. 1-5 on the logged positions (M, N, 3)
+    oracle = expert_command(cfg.flocking, frows["pos"], frows["vel"])  # the expert on the logged state (M, N, 3)
     np.testing.assert_allclose(srows["label_migration"], oracle.migration, rtol=0, atol=1e-9)
     np.testing.assert_allclose(srows["label_reynolds"], oracle.reynolds, rtol=0, atol=1e-9)
     np.testing.assert_allclose(srows["label_command"], oracle.command, rtol=0, atol=1e-9)
     # sanity: the labels are not trivially zero and differ between followers
     assert np.linalg.norm(srows["label_reynolds"], axis=-1).max() > 0.1
-    np.testing.assert_allclose(np.linalg.norm(srows["label_migration"], axis=-1), cfg.flocking.k_mig, rtol=1e-9)
+    assert np.linalg.norm(srows["label_migration"], axis=-1).max() > 0.1
 
 
 def test_expert_labels_on_learner_rows_too(collection) -> None:  # noqa: ANN001
