@@ -1,36 +1,140 @@
-# The I2SL iteration chain (paper §2.2): for each iteration i, collect -> aggregate -> train -> evaluate.
-# Included by the top-level Makefile; every target can also be run on its own:
-#   make iteration N=2            one iteration's commands (needs iteration N-1's model)
-#   make all ITERATIONS=3         the whole chain from scratch, then the report
-#   make all OVR="model=paper"    any Hydra overrides, passed to every command
+# The I2SL iteration chain (paper §2.2) as a make graph. Included through the top-level Makefile
+# (which bootstraps the venv); every step is a file target, so `make all` continues where it
+# stopped and re-runs only what a change invalidates:
+#
+#   $(RUN)/zigzag.done                 oracle zigzag           <- conf(1), params
+#   $(RUN)/iter<i>/collect.done        dataset version E_i      <- conf(i), params, iter<i-1>/train.done
+#   $(RUN)/iter<i>/aggregate.done      aggregate E after i      <- iter<i>/collect.done, iter<i-1>/aggregate.done, conf(i), params
+#   $(RUN)/iter<i>/train.done          models/iter<i>/model     <- iter<i>/aggregate.done, iter<i-1>/train.done, conf(i), params
+#   $(RUN)/iter<i>/evaluate.done       eval-iter<i>/summary     <- iter<i>/train.done, conf(i), params
+#   $(RUN)/report.done                 report/report.md         <- iter<1..n>/{train,evaluate}.done, conf(1), params, report.params
+#
+# conf(i) is every YAML file under $(CONF) except the iteration files of other iterations (a coarse
+# superset of what Hydra composes: a group file that is not selected still counts), and the report
+# and the zigzag compose iteration 1. params.txt holds OVR and SCALE, report.params ITERATIONS;
+# each is rewritten only when its text changes, so another OVR re-runs everything and
+# `make all ITERATIONS=4` after 3 adds iteration 4 and the report. Code changes are not tracked:
+# `make chain-clean` starts over. Each stamp holds the path its command printed (`output: <path>`)
+# and is written only after the command succeeded.
+#
+#   make all                     the chain, then the report (continues where it stopped)
+#   make iteration N=2           iteration 2 up to date (and iteration 1 if it is not)
+#   make all OVR="model=paper"   any Hydra overrides, passed to every command
+#   make graph                   this graph, with the real file names
+SHELL       := /bin/bash
+.SHELLFLAGS := -o pipefail -ec
+.DELETE_ON_ERROR:
+.SUFFIXES:
+
 I2SL       ?= .venv/bin/i2sl
 ITERATIONS ?= 3
 RUN        ?= runs/chain
+CONF       ?= conf
 OVR        ?=
 SCALE      ?= small
-CHAIN       = paths.datasets=$(RUN)/datasets paths.models=$(RUN)/models
-ifeq ($(SCALE),paper)
-CHAIN += scale=paper
+N          ?=
+CHAIN       = paths.datasets=$(RUN)/datasets paths.models=$(RUN)/models scale=$(SCALE)
+# the commands compose the very files the graph depends on
+export I2SL_CONF := $(abspath $(CONF))
+
+ifeq ($(shell [ "$(ITERATIONS)" -ge 1 ] 2>/dev/null && echo ok),)
+$(error ITERATIONS=$(ITERATIONS): must be an integer >= 1)
+endif
+ifneq ($(filter iteration,$(MAKECMDGOALS)),)
+ifeq ($(shell [ "$(N)" -ge 1 ] 2>/dev/null && echo ok),)
+$(error N=$(N): usage: make iteration N=<i> with i >= 1)
+endif
 endif
 
-.PHONY: all iteration oracle-zigzag report chain-clean
+# --- the settings as files: rewritten only when they change (so their mtime marks a change) ---
+PARAMS        := $(RUN)/params.txt
+REPORT_PARAMS := $(RUN)/report.params
+PARAMS_TEXT   := OVR=$(OVR) SCALE=$(SCALE)
+REPORT_TEXT   := ITERATIONS=$(ITERATIONS)
+# (not for `make chain-clean` or `make graph`, which build nothing)
+ifneq ($(filter-out chain-clean graph graph-nothing,$(MAKECMDGOALS))$(if $(MAKECMDGOALS),,all),)
+ifneq ($(file <$(PARAMS)),$(PARAMS_TEXT))
+$(shell mkdir -p $(RUN))
+$(file >$(PARAMS),$(PARAMS_TEXT))
+endif
+ifneq ($(file <$(REPORT_PARAMS)),$(REPORT_TEXT))
+$(shell mkdir -p $(RUN))
+$(file >$(REPORT_PARAMS),$(REPORT_TEXT))
+endif
+endif
 
-all: chain-clean oracle-zigzag
-	@for i in $$(seq 1 $(ITERATIONS)); do $(MAKE) --no-print-directory -f workflows/iterations.mk iteration N=$$i I2SL=$(I2SL) RUN=$(RUN) OVR='$(OVR)' SCALE=$(SCALE) || exit 1; done
-	$(MAKE) --no-print-directory -f workflows/iterations.mk report I2SL=$(I2SL) RUN=$(RUN) OVR='$(OVR)' ITERATIONS=$(ITERATIONS) SCALE=$(SCALE)
+CONF_FILES  := $(sort $(wildcard $(CONF)/*.yaml $(CONF)/*/*.yaml))
+CONF_SHARED := $(filter-out $(CONF)/iteration/%,$(CONF_FILES))
+conf_of      = $(CONF_SHARED) $(CONF)/iteration/$(1).yaml
+LAST        := $(shell n=$(ITERATIONS); m=$(or $(N),0); echo $$(( m > n ? m : n )))
+ITERS       := $(shell seq 1 $(LAST))
+prev         = $(word $(1),0 $(ITERS))
+
+# A recipe's last line: the path after `output: ` in the command's log becomes the stamp.
+define finish
+@sed -n 's/^output: //p' $@.log | tail -n 1 > $@.tmp && test -s $@.tmp && mv -f $@.tmp $@ && rm -f $@.log
+endef
+
+.PHONY: all iteration oracle-zigzag report chain-clean graph
+
+all: $(RUN)/zigzag.done $(RUN)/report.done
+
+iteration: $(RUN)/iter$(N)/evaluate.done
+
+oracle-zigzag: $(RUN)/zigzag.done
+
+report: $(RUN)/report.done
 
 chain-clean:
 	rm -rf $(RUN)
 
-oracle-zigzag:
-	$(I2SL) zigzag controller=oracle out=$(RUN)/zigzag-oracle $(CHAIN) $(OVR)
+$(RUN)/zigzag.done: $(call conf_of,1) $(PARAMS)
+	@rm -rf $(RUN)/zigzag-oracle $(RUN)/.tmp-zigzag-oracle-*
+	$(I2SL) zigzag controller=oracle out=$(RUN)/zigzag-oracle $(CHAIN) $(OVR) | tee $@.log
+	$(finish)
 
-iteration:
-	@test -n "$(N)" || (echo "usage: make iteration N=<i>" >&2; exit 2)
-	$(I2SL) collect iteration=$(N) out=$(RUN)/collect-iter$(N) $(CHAIN) $(OVR)
-	$(I2SL) aggregate iteration=$(N) $(CHAIN) $(OVR)
-	$(I2SL) train iteration=$(N) $(CHAIN) $(OVR)
-	$(I2SL) evaluate iteration=$(N) out=$(RUN)/eval-iter$(N) $(CHAIN) $(OVR)
+# One iteration's four steps; $(1) = i, $(2) = i - 1 (0 for the first iteration).
+define iteration_rules
+$(RUN)/iter$(1)/collect.done: $(call conf_of,$(1)) $(PARAMS) $(if $(filter-out 0,$(2)),$(RUN)/iter$(2)/train.done)
+	@mkdir -p $$(@D)
+	$(I2SL) collect --resume iteration=$(1) out=$(RUN)/collect-iter$(1) $$(CHAIN) $$(OVR) | tee $$@.log
+	$$(finish)
 
-report:
-	$(I2SL) report report.iterations=$(ITERATIONS) report.evals=$(RUN)/eval-iter out=$(RUN)/report $(CHAIN) $(OVR)
+$(RUN)/iter$(1)/aggregate.done: $(RUN)/iter$(1)/collect.done $(if $(filter-out 0,$(2)),$(RUN)/iter$(2)/aggregate.done) $(call conf_of,$(1)) $(PARAMS)
+	$(I2SL) aggregate iteration=$(1) $$(CHAIN) $$(OVR) | tee $$@.log
+	$$(finish)
+
+$(RUN)/iter$(1)/train.done: $(RUN)/iter$(1)/aggregate.done $(if $(filter-out 0,$(2)),$(RUN)/iter$(2)/train.done) $(call conf_of,$(1)) $(PARAMS)
+	$(I2SL) train iteration=$(1) $$(CHAIN) $$(OVR) | tee $$@.log
+	$$(finish)
+
+$(RUN)/iter$(1)/evaluate.done: $(RUN)/iter$(1)/train.done $(call conf_of,$(1)) $(PARAMS)
+	@rm -rf $(RUN)/eval-iter$(1) $(RUN)/.tmp-eval-iter$(1)-*
+	$(I2SL) evaluate iteration=$(1) out=$(RUN)/eval-iter$(1) $$(CHAIN) $$(OVR) | tee $$@.log
+	$$(finish)
+endef
+$(foreach i,$(ITERS),$(eval $(call iteration_rules,$(i),$(call prev,$(i)))))
+
+REPORT_INPUTS := $(foreach i,$(shell seq 1 $(ITERATIONS)),$(RUN)/iter$(i)/train.done $(RUN)/iter$(i)/evaluate.done)
+$(RUN)/report.done: $(REPORT_INPUTS) $(call conf_of,1) $(PARAMS) $(REPORT_PARAMS)
+	@rm -rf $(RUN)/.tmp-report-*
+	$(I2SL) report report.iterations=$(ITERATIONS) report.evals=$(RUN)/eval-iter out=$(RUN)/report $(CHAIN) $(OVR) | tee $@.log
+	$(finish)
+
+# Every stamp with what it depends on, read from make's own rule database (conf files folded).
+graph:
+	@$(MAKE) --no-print-directory -pq -f $(firstword $(MAKEFILE_LIST)) RUN=$(RUN) CONF=$(CONF) \
+		ITERATIONS=$(ITERATIONS) N=$(N) graph-nothing 2>/dev/null \
+	| awk -v run='$(RUN)/' -v conf='$(CONF)/' ' \
+		/^# Not a target/ { skip = 1; next } \
+		index($$0, run) == 1 && /:/ && !skip { \
+			split($$0, tp, ": "); out = ""; nc = 0; it = ""; \
+			n = split(tp[2], d, " "); \
+			for (k = 1; k <= n; k++) { \
+				if (index(d[k], conf) == 1) { nc++; if (d[k] ~ /\/iteration\//) it = d[k]; continue } \
+				out = out " " d[k] } \
+			printf "%s <-%s conf(%d files: shared + %s)\n", tp[1], out, nc, it } \
+		{ skip = 0 }' | sort -V
+
+.PHONY: graph-nothing
+graph-nothing: ;
