@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import shutil
 import sys
 import traceback
 from collections.abc import Callable
@@ -87,10 +86,18 @@ def run_command(command: str, overrides: list[str] | None, body: Callable[[I2SLC
 
 
 def _remove_empty_dirs(path: Path) -> None:
-    """Remove ``path`` and its subdirectories if they hold no file."""
+    """Remove ``path`` and its subdirectories if they hold no file.
+
+    Bottom-up ``rmdir`` only: a file another process creates meanwhile (a concurrent command's
+    ledger record, e.g. under ``make -j2``) makes its directory non-empty and so is never deleted.
+    """
     if not path.is_dir() or any(p.is_file() or p.is_symlink() for p in path.rglob("*")):
         return
-    shutil.rmtree(path, ignore_errors=True)
+    for d in sorted((p for p in path.rglob("*") if p.is_dir()), key=lambda p: len(p.parts), reverse=True) + [path]:
+        try:
+            d.rmdir()
+        except OSError:
+            return  # not empty (any more): keep it and its parents
 
 
 def _plain(raw: Any) -> dict:

@@ -157,16 +157,16 @@ class Run:
         return self.runs_dir / f"{self.run_id}.json"
 
     def __enter__(self) -> Run:
-        self.runs_dir.mkdir(parents=True, exist_ok=True)
         self._t0 = time.monotonic()
         started = time.time()
         stamp = datetime.fromtimestamp(started, UTC).strftime("%Y%m%d-%H%M%S")
         while True:  # reserve the id: exclusive create fails if anyone already has it
             run_id = f"{stamp}-{_slug(self.command)}-{secrets.token_hex(3)}"
-            try:
+            self.runs_dir.mkdir(parents=True, exist_ok=True)  # again on retry: a concurrent
+            try:  # command that failed on bad input may just have removed an empty ledger dir
                 os.close(os.open(self.runs_dir / f"{run_id}.json", os.O_CREAT | os.O_EXCL | os.O_WRONLY))
                 break
-            except FileExistsError:
+            except (FileExistsError, FileNotFoundError):
                 continue
         self.run_id = run_id
         self.record.update(id=run_id, started_at=_utc(started), env=environment())

@@ -120,3 +120,38 @@ def test_lookup_by_prefix_and_ambiguity(tmp_path: Path) -> None:
 def test_ids_are_unique(tmp_path: Path) -> None:
     ids = {run_once(tmp_path, "x y/z")["id"] for _ in range(20)}
     assert len(ids) == 20 and all("-x-y-z-" in i for i in ids)
+
+
+WRITER = """
+import sys
+from i2sl.ledger.runs import start_run
+for k in range(int(sys.argv[2])):
+    with start_run(sys.argv[1], "w", config={"k": k}, overrides=[], seed=k, argv=[]) as run:
+        run.log_metrics({"k": k})
+"""
+
+
+def test_two_processes_append_to_one_ledger(tmp_path: Path) -> None:
+    # what `make -j2` does: two i2sl commands record runs into the same ledger at the same time
+    import subprocess
+    import sys
+
+    runs = tmp_path / "runs"
+    procs = [subprocess.Popen([sys.executable, "-c", WRITER, str(runs), "30"]) for _ in range(2)]
+    assert [p.wait(timeout=120) for p in procs] == [0, 0]
+    lines = [json.loads(s) for s in (runs / INDEX).read_text().splitlines()]
+    assert len(lines) == 60 and len({x["id"] for x in lines}) == 60
+    assert len(list(runs.glob("*.json"))) == 60 and not list(runs.glob(".*.tmp"))
+    assert (list_runs(runs)["status"] == "ok").sum() == 60
+
+
+def test_removing_an_empty_ledger_dir_never_deletes_a_file(tmp_path: Path) -> None:
+    from i2sl.cli.common import _remove_empty_dirs
+
+    (tmp_path / "a" / "b" / "c").mkdir(parents=True)
+    (tmp_path / "a" / "b" / "record.json").write_text("{}")
+    _remove_empty_dirs(tmp_path / "a")
+    assert (tmp_path / "a" / "b" / "record.json").is_file()
+    (tmp_path / "a" / "b" / "record.json").unlink()
+    _remove_empty_dirs(tmp_path / "a")
+    assert not (tmp_path / "a").exists()
