@@ -83,9 +83,14 @@ def table(res: dict) -> str:
     for r in rows["training"]:
         add(f"training F1+F2 ({r['model']} model)", f"batch {r['batch_size']}, {r['train_rows']:,} windows, 1 epoch",
             f"{_n(r['samples_per_s'])} samples/s")
-    mk = res["make_all_seconds"]
-    add("default `make all` (3 iterations)", "read from make_all_seconds.txt",
-        f"{_n(mk, ' s')}" if mk is not None else "not measured")
+    for r in rows.get("make_all", []):  # timed in this run (i2sl.bench.make_all)
+        if "wall_s" not in r:
+            add("`make all` from scratch", f"`{r['command']}`", f"not measured: {r.get('error')}")
+            continue
+        split = ", ".join(f"{k} {_n(v, ' s')}" for k, v in r["split_s"].items())
+        over = f", start-up and make {_n(r['overhead_s'], ' s')}" if r.get("overhead_s") is not None else ""
+        add("`make all` from scratch", f"`{r['command']}`, fresh RUN dir, bootstrapped venv",
+            f"{_n(r['wall_s'], ' s')} ({split}{over})")
     return "\n".join(out)
 
 

@@ -3,7 +3,8 @@
 Writes ``results.json`` (numbers, for comparing runs over time) and ``results.md`` (the table,
 the machine, versions and date). Throughput rows are the best of 3 repeats (``repeats``): other
 jobs on a shared 2-core machine only ever slow a run down. ``quick=True`` is a smoke run with tiny
-sizes (its numbers say nothing about speed).
+sizes (its numbers say nothing about speed). ``make_all_seconds`` is a ``make all`` from scratch
+timed in the same run (:mod:`i2sl.bench.make_all`; ``--quick`` times one tiny iteration).
 """
 
 from __future__ import annotations
@@ -18,9 +19,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from i2sl.bench import ours, peers
+from i2sl.bench.make_all import time_make_all
 
 PAPER_HOURS = 24.0  # the paper's data budget [h of 7-quad flight]
-MAKE_ALL_FILE = "make_all_seconds.txt"  # wall time of `make all`, written by whoever timed it
 KEYS = ("collect_realtime_factor_7", "vmas_ratio", "rotorpy_ratio", "paper_budget_seconds", "peak_rss_mb_paper",
         "inference_decisions_per_s", "train_samples_per_s_bs32", "make_all_seconds", "agent_steps_per_s_n1000")
 
@@ -46,14 +47,21 @@ class Plan:
     peer_steps: int = 50
     rotorpy_steps: int = 10
     repeats: int = 3
+    make_all: tuple[str, ...] = ()  # extra make arguments of the timed `make all` (default: the default chain)
+    make_all_ovr: tuple[str, ...] = ()  # its OVR (Hydra overrides of every command)
+    make_all_jobs: int = 1  # its make -j
     collect_repeats: int = 1  # runs per scanned E (tens of seconds each); the best E gets `repeats`
     extras: dict = field(default_factory=dict)
 
 
+# `--quick`'s `make all`: one iteration on tiny sizes (a smoke run of the timing, like the rest)
+MAKE_ALL_TINY = ("iteration.episodes=4", "iteration.worlds=4", "experiment.max_duration_s=6", "collect.rrd_episodes=0",
+                 "experiment.record=false", "experiment.figures=false", "trainer.max_epochs=1", "evaluate.flights=1",
+                 "evaluate.experiments=[zigzag]", "evaluate.spawns=[random]", "evaluate.rrd=false", "evaluate.figures=false")
 QUICK = Plan(world_e=(1, 8), world_s=(2.0, 2.0), big_n=((50, 1, 1.0), (200, 2, 0.5), (1000, 1, 0.3)), dense_n=(),
              collect_e=(8,), collect_episodes=8, collect_duration_s=10.0, learner_episodes=8, paper_jobs=(1,),
              inference_worlds=64, train_rows=3000, train_batches=(32, 256), peer_steps=3, rotorpy_steps=2,
-             repeats=1)
+             repeats=1, make_all=("ITERATIONS=1",), make_all_ovr=MAKE_ALL_TINY)
 
 
 def machine() -> dict:
@@ -89,15 +97,12 @@ def _peer(fn: Callable[..., dict], **kw: object) -> dict | None:
         return {"error": str(exc)}
 
 
-def run_bench(out: str | Path = "bench", *, quick: bool = False, make_all_file: str | Path | None = None,
-              log: Callable[[str], None] | None = None) -> dict:
+def run_bench(out: str | Path = "bench", *, quick: bool = False, log: Callable[[str], None] | None = None) -> dict:
     """Measure everything, write ``out/results.json`` and ``out/results.md``; the results.
 
     Args:
         out: output directory.
         quick: tiny sizes (a smoke run).
-        make_all_file: a file holding the wall time of ``make all`` [s] (default ``out/make_all_seconds.txt``);
-            ``make_all_seconds`` is null when it does not exist (``make all`` is never run here).
         log: progress lines.
     """
     plan = QUICK if quick else Plan()
@@ -153,8 +158,9 @@ def run_bench(out: str | Path = "bench", *, quick: bool = False, make_all_file: 
     rows["rotorpy"] = [_peer(peers.measure_rotorpy, vehicles=7 * e, steps=plan.rotorpy_steps, warmup=1)
                        for e in peer_e]
 
-    mf = Path(make_all_file) if make_all_file else out / MAKE_ALL_FILE
-    make_all = float(mf.read_text().split()[0]) if mf.is_file() else None
+    say("make all from scratch (a temporary RUN dir, this venv)")
+    rows["make_all"] = [time_make_all(plan.make_all, plan.make_all_ovr, jobs=plan.make_all_jobs)]
+    make_all = rows["make_all"][0].get("wall_s")  # None (with the reason in its row) if it failed
     vmas_best = _at(rows["vmas"], "envs", e_best, "realtime_factor")
     rotor_best = _at(rows["rotorpy"], "vehicles", 7 * e_best, "realtime_factor_per_7quad_world")
     n1000 = [r["agent_steps_per_s"] for r in rows["world_big"] if r["agents"] == 1000]

@@ -14,7 +14,13 @@ def test_quick_bench_writes_results_with_the_required_keys(tmp_path, monkeypatch
                       inference_worlds=4, train_rows=1200, train_batches=(32,), peer_steps=1, rotorpy_steps=1,
                       repeats=1)
     monkeypatch.setattr(suite, "QUICK", plan)
-    (tmp_path / suite.MAKE_ALL_FILE).write_text("123.4\n")
+    timed = []  # the real `make all` timing has its own test (test_make_all.py)
+
+    def fake_make_all(args, ovr, *, jobs):
+        timed.append((args, ovr, jobs))
+        return {"command": "make -j1 all", "jobs": jobs, "wall_s": 123.4, "split_s": {"train": 100.0}, "overhead_s": 23.4}
+
+    monkeypatch.setattr(suite, "time_make_all", fake_make_all)
     res = suite.run_bench(tmp_path, quick=True)
     saved = json.loads((tmp_path / "results.json").read_text())
     for key in suite.KEYS:
@@ -22,7 +28,8 @@ def test_quick_bench_writes_results_with_the_required_keys(tmp_path, monkeypatch
         if key in ("vmas_ratio", "rotorpy_ratio") and saved[key] is None:  # peer not installed here
             continue
         assert isinstance(saved[key], int | float) and math.isfinite(saved[key]) and saved[key] > 0, key
-    assert saved["make_all_seconds"] == pytest.approx(123.4)
+    assert saved["make_all_seconds"] == pytest.approx(123.4) and timed == [((), (), 1)]
+    assert "| `make all` from scratch | `make -j1 all`" in (tmp_path / "results.md").read_text()
     assert saved["machine"]["cores"] >= 1 and saved["machine"]["numpy"]
     md = (tmp_path / "results.md").read_text()
     assert md.count("| measurement |") == 1  # one table
