@@ -1,21 +1,26 @@
-# The I2SL iteration chain (paper §2.2) as a make graph. Included through the top-level Makefile
-# (which bootstraps the venv); every step is a file target, so `make all` continues where it
-# stopped and re-runs only what a change invalidates:
+# The I2SL iteration chain (paper §2.2) as a make graph. Run through the top-level Makefile (which
+# bootstraps the venv); every step is a file target, so `make all` continues where it stopped and
+# re-runs only what a change invalidates:
 #
-#   $(RUN)/zigzag.done                 oracle zigzag           <- conf(1), params
-#   $(RUN)/iter<i>/collect.done        dataset version E_i      <- conf(i), params, iter<i-1>/train.done
-#   $(RUN)/iter<i>/aggregate.done      aggregate E after i      <- iter<i>/collect.done, iter<i-1>/aggregate.done, conf(i), params
-#   $(RUN)/iter<i>/train.done          models/iter<i>/model     <- iter<i>/aggregate.done, iter<i-1>/train.done, conf(i), params
-#   $(RUN)/iter<i>/evaluate.done       eval-iter<i>/summary     <- iter<i>/train.done, conf(i), params
-#   $(RUN)/report.done                 report/report.md         <- iter<1..n>/{train,evaluate}.done, conf(1), params, report.params
+#   $(RUN)/zigzag.done             oracle zigzag              <- conf(1), params
+#   $(RUN)/iter<i>/collect.done    dataset version E_i        <- iter<i-1>/train.done, conf(i), params
+#   $(RUN)/iter<i>/aggregate.done  E after iteration i        <- iter<i>/collect.done, iter<i-1>/aggregate.done, conf(i), params
+#   $(RUN)/iter<i>/train.done      models/iter<i>/model       <- iter<i>/aggregate.done, iter<i-1>/train.done, conf(i), params
+#   $(RUN)/iter<i>/evaluate.done   eval-iter<i>/summary.json  <- iter<i>/train.done, conf(i), params
+#   $(RUN)/report.done             report/report.md           <- iter<1..n>/{train,evaluate}.done, conf(1), params, report.params
 #
 # conf(i) is every YAML file under $(CONF) except the iteration files of other iterations (a coarse
-# superset of what Hydra composes: a group file that is not selected still counts), and the report
-# and the zigzag compose iteration 1. params.txt holds OVR and SCALE, report.params ITERATIONS;
-# each is rewritten only when its text changes, so another OVR re-runs everything and
-# `make all ITERATIONS=4` after 3 adds iteration 4 and the report. Code changes are not tracked:
-# `make chain-clean` starts over. Each stamp holds the path its command printed (`output: <path>`)
-# and is written only after the command succeeded.
+# superset of what Hydra composes: a group file that is not selected still counts); the report and
+# the zigzag compose iteration 1. params.txt holds OVR and SCALE, report.params ITERATIONS; each is
+# rewritten only when its text changes, so another OVR re-runs everything and `make all
+# ITERATIONS=4` after 3 adds iteration 4 and the report. Code changes are not tracked: `make
+# chain-clean` starts over. Each stamp holds the path its command printed (`output: <path>`) and is
+# written only after the command succeeded; a killed collect continues from its finished shards
+# (--resume), a killed evaluation or zigzag starts its directory afresh.
+#
+# `make -j2` runs the zigzag beside iteration 1, and evaluation i beside iteration i+1's collect,
+# aggregate and train: they share only the run ledger (record files created exclusively, index
+# lines appended under a lock) and read-only inputs.
 #
 #   make all                     the chain, then the report (continues where it stopped)
 #   make iteration N=2           iteration 2 up to date (and iteration 1 if it is not)
