@@ -23,12 +23,12 @@ def _invoke(*args: str):
 @pytest.mark.parametrize("command", COMMANDS)
 def test_cfg_prints_the_composed_config_and_writes_nothing(command, tmp_path, monkeypatch) -> None:
     monkeypatch.chdir(tmp_path)  # default relative paths: runs/, datasets/, models/ would land here
-    res = _invoke(command, "--cfg", "seed=7", "iteration=2", "sensor=realistic", "trainer.max_epochs=3")
+    res = _invoke(command, "--cfg", "seed=7", "iteration=2", "sensor=realistic_v1", "trainer.max_epochs=3")
     assert res.exit_code == 0, res.output
     cfg = yaml.safe_load(res.stdout)
     assert cfg["seed"] == 7 and cfg["trainer"]["max_epochs"] == 3
     assert cfg["iteration"]["index"] == 2  # the numeric group choice was mapped to conf/iteration/2.yaml
-    assert cfg["sensor"]["profile"] == "realistic" and cfg["sensor"]["path_loss_exp"] == 2.2
+    assert cfg["sensor"]["profile"] == "realistic_v1" and cfg["sensor"]["path_loss_exp"] == 2.2
     assert cfg["experiment"]["name"] == ("collect" if command == "collect" else "zigzag")
     assert list(tmp_path.iterdir()) == []  # no run record, no output dir, no runs/
 
@@ -58,7 +58,7 @@ def test_help_lists_every_group_and_its_options(command) -> None:
     res = _invoke(command, "--help")
     assert res.exit_code == 0
     text = " ".join(res.output.split()).split("Config groups", 1)[1]  # the epilog
-    assert "sensor=ideal|paper*|realistic" in text
+    assert "sensor=csi|ideal|paper*|realistic|realistic_v1|uwb" in text
     for group in (d for d in CONF_DIR.iterdir() if d.is_dir() and any(d.glob("*.yaml"))):
         line = next(w for w in text.split() if w.startswith(f"{group.name}="))
         assert sorted(o.rstrip("*") for o in line.split("=", 1)[1].split("|")) == sorted(
@@ -72,7 +72,7 @@ def test_help_reads_conf_at_runtime(tmp_path, monkeypatch) -> None:
     shutil.copytree(CONF_DIR, conf)
     (conf / "sensor" / "lossy.yaml").write_text("path_loss_exp: 3.0\n")
     monkeypatch.setattr(compose, "CONF_DIR", conf)
-    assert "sensor=ideal|lossy|paper*|realistic" in config_help()
+    assert "sensor=csi|ideal|lossy|paper*|realistic|realistic_v1|uwb" in config_help()
 
 
 @pytest.mark.parametrize("defaults", [[], ["experiment=collect"]])
