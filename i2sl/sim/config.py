@@ -156,7 +156,7 @@ class SwarmConfig:
     line_spacing_m: float = 1.0  # spacing of the line spawn [m] (original code: 1 m)
     random_radius_m: float = 8.0  # random spawn: followers uniform in a disc of this radius around the leader [m]
     random_min_gap_m: float = 1.0  # random spawn: minimum distance between any two agents [m]
-    path_clearance_m: float = 2.0  # random spawn and random pilot: no follower this close to the leader's first path [m]
+    path_clearance_m: float = 3.0  # random spawn and random pilot: no follower this close to the leader's first path [m] (2 m: a sensor-only follower was still hit)
     line_share: float = 0.0  # spawn="mixed": share of worlds that start from the line spawn
     grid_spacing_m: float = 2.5  # spawn="grid": followers on a square grid behind the leader, this far apart [m]
 
