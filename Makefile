@@ -16,8 +16,10 @@ CHAIN_MAKE = $(MAKE) --no-print-directory -f workflows/iterations.mk I2SL=$(I2SL
 
 .PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph
 
+# Two jobs by default: evaluation i flies beside iteration i+1's collection and training (2 cores).
+JOBS ?= 2
 all: $(STAMP)
-	$(CHAIN_MAKE) all
+	$(CHAIN_MAKE) -j$(JOBS) all
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)

@@ -49,7 +49,7 @@ class Plan:
     repeats: int = 3
     make_all: tuple[str, ...] = ()  # extra make arguments of the timed `make all` (default: the default chain)
     make_all_ovr: tuple[str, ...] = ()  # its OVR (Hydra overrides of every command)
-    make_all_jobs: int = 1  # its make -j
+    make_all_jobs: int = 2  # its make -j (the Makefile's default JOBS)
     collect_repeats: int = 1  # runs per scanned E (tens of seconds each); the best E gets `repeats`
     extras: dict = field(default_factory=dict)
 

@@ -25,7 +25,7 @@ from i2sl.data.reading import open_version, verify
 from i2sl.data.schema import FLIGHT, SAMPLES
 from i2sl.data.versions import aggregate
 from i2sl.errors import UserError
-from i2sl.flocking.reynolds import flocking_command
+from i2sl.flocking.experts import expert_command
 from i2sl.policy.windows import window_index
 from i2sl.workflow.aggregate import run_aggregate
 from i2sl.workflow.collect import run_collect
@@ -169,7 +169,7 @@ def test_iteration_2_without_model_is_refused(tmp_path: Path) -> None:
 
 
 def test_labels_equal_oracle_from_logged_flight_positions(chain: dict) -> None:
-    # iteration 2 mixes expert and learner; every row's labels are eq. 1-5 on the flight table
+    # iteration 2 mixes expert and learner; every row's labels are the expert on the flight table
     cfg = chain["cfg"]
     f = cfg.swarm.followers
     path = chain["collect2"]["path"]
@@ -180,7 +180,8 @@ def test_labels_equal_oracle_from_logged_flight_positions(chain: dict) -> None:
     keys_s = s[["episode", "step"]].to_numpy().reshape(-1, f, 2)[:, 0]
     keys_f = fl[["episode", "step"]].to_numpy().reshape(-1, f + 1, 2)[:, 0]
     np.testing.assert_array_equal(keys_s, keys_f)
-    oracle = flocking_command(cfg.flocking, pos)
+    vel = fl[["vx", "vy", "vz"]].to_numpy(np.float64).reshape(-1, f + 1, 3)
+    oracle = expert_command(cfg.flocking, pos, vel)
     # float32 storage of positions (~4e-6 m at 45 m) and labels: a few 1e-4 m/s near close pairs
     for col, want in (("label_migration", oracle.migration), ("label_reynolds", oracle.reynolds),
                       ("label_command", oracle.command)):

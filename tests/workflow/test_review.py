@@ -23,7 +23,7 @@ from i2sl.workflow.review import run_review
 from i2sl.workflow.worst import flights_to_record, parse_flight, worst_flights, worst_markdown
 
 CONTROLLERS = ("learned", "oracle", "inverted")
-TINY = ["evaluate.flights=4", "evaluate.experiments=[zigzag]", "evaluate.spawns=[random]", "evaluate.figures=false",
+TINY = ["evaluate.controllers=[learned,oracle,inverted]", "evaluate.flights=4", "evaluate.experiments=[zigzag]", "evaluate.spawns=[random]", "evaluate.figures=false",
         "experiment.max_duration_s=20", "sim.takeoff=instant", "iteration=1"]
 
 
