@@ -50,7 +50,7 @@ class IL4MRCConfig:
     k: int = 5  # neighbours that vote [-]
     speed_ms: float = 1.0  # speed of a move action [m/s] (the leader's 1 m/s)
     hold_below_ms: float = 0.25  # an expert command with a norm below this is labelled hold [m/s]
-    max_refs: int = 40000  # reference rows kept, sampled from the aggregate with the root seed [-]
+    max_refs: int = 10000  # reference rows kept, sampled from the aggregate with the root seed [-] (40k: 4x the evaluation cost, 24 of 47 s, for a baseline that collides either way)
     states: int = 1  # newest states whose position estimates are averaged per transmitter (1: newest only) [-]
     val_fraction: float = 0.1  # episodes held out to report the vote's accuracy (0: none) [-]
 
