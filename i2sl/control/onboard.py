@@ -95,10 +95,15 @@ class OnboardNet:
         per = lambda layers: sum(2 * w.shape[0] * w.shape[1] + w.shape[1] for w, _ in layers)  # noqa: E731
         return int(per(self.f1) + (per(self.f2) * neighbours if self.kind == "set" else per(self.f2)))
 
-    def _mlp(self, x: np.ndarray, layers: list, bufs: list) -> np.ndarray:
+    def _mlp(self, x: np.ndarray, layers: list, bufs: list, feature_major: bool = False) -> np.ndarray:
+        """The MLP into preallocated buffers: ``x (rows, in) @ W (in, n)``, or feature-major
+        ``W (n, in) @ x (in, rows)`` with biases (n, 1)."""
         last = len(layers) - 1
         for i, ((w, b), (o, tmp)) in enumerate(zip(layers, bufs, strict=True)):
-            np.matmul(x, w, out=o)
+            if feature_major:
+                np.matmul(w, x, out=o)
+            else:
+                np.matmul(x, w, out=o)
             if b is not None:
                 o += b
             if i < last:
@@ -107,16 +112,8 @@ class OnboardNet:
         return x
 
     def _mlp_t(self, x: np.ndarray, layers: list, bufs: list) -> np.ndarray:
-        """The MLP feature-major: ``W (n, in) @ x (in, rows)``, biases (n, 1)."""
-        last = len(layers) - 1
-        for i, ((w, b), (o, tmp)) in enumerate(zip(layers, bufs, strict=True)):
-            np.matmul(w, x, out=o)
-            if b is not None:
-                o += b
-            if i < last:
-                self.activation(o, tmp)
-            x = o
-        return x
+        """:meth:`_mlp` feature-major."""
+        return self._mlp(x, layers, bufs, feature_major=True)
 
     # -- the generic path (paper model, and the reference of the fast one) -------------------------
 
