@@ -56,12 +56,14 @@ class EvaluateConfig:
     rrd: bool = True  # false records no .rrd at all (older spelling of record=none)
     record: str = "first_and_bad"  # which flights get an .rrd: all | first_and_bad (flight 0 of each cell + every collision/separation) | none
     readings: bool = False  # also log each follower's reading series in those .rrd files (2.5x the size)
+    max_bad_records: int = 5  # record at most this many bad flights per cell, the lowest d_min (0: all; `i2sl review` regenerates any)
     figures: bool = True  # trajectory and distance figures of the first flight of each cell
     cache: bool = True  # reuse the oracle's and the baseline's cells across iterations (same seed, config, code)
 
     def __post_init__(self) -> None:
         check(self.flights >= 1, "evaluate.flights", self.flights, "must be >= 1")
         check(self.record in RECORD_POLICIES, "evaluate.record", self.record, f"must be one of {RECORD_POLICIES}")
+        check(self.max_bad_records >= 0, "evaluate.max_bad_records", self.max_bad_records, "must be >= 0 (0: all)")
         for c in self.controllers:
             check(c in CONTROLLERS, "evaluate.controllers", c, f"must be among {CONTROLLERS}")
         for s in self.spawns:

@@ -38,6 +38,7 @@ def cell_key(ccfg: I2SLConfig, controller: str) -> str:
     conf["model"] = {"history": ccfg.model.history}  # the inverted baseline averages H readings
     ev = ccfg.evaluate
     conf["recording"] = {"record": ev.record, "rrd": ev.rrd, "readings": ev.readings, "figures": ev.figures,
+                         "max_bad_records": ev.max_bad_records,
                          "flights": ev.flights}
     blob = json.dumps({"cell": conf, "controller": controller, "code": code_fingerprint()}, sort_keys=True,
                       default=str)

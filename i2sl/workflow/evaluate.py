@@ -151,7 +151,8 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
                 rows = flight_rows(log, cfg.sim.control_dt, iteration=it, controller=name,
                                    experiment=exp, spawn=spawn, sensor=cfg.sensor.profile)
                 cell.mkdir(parents=True)
-                recorded = flights_to_record(policy, is_bad(rows).to_numpy())
+                recorded = flights_to_record(policy, is_bad(rows).to_numpy(), rows["d_min"].to_numpy(),
+                                             cfg.evaluate.max_bad_records)
                 for e in recorded:
                     write_flight_rrd(out / rrd_path(exp, spawn, name, int(e)), log, int(e),
                                      title=f"{name} {exp} {spawn} flight {e}" if key else

@@ -24,12 +24,17 @@ def is_bad(df: pd.DataFrame) -> pd.Series:
     return (df["collisions"] > 0) | (df["separations"] > 0)
 
 
-def flights_to_record(policy: str, bad: np.ndarray) -> np.ndarray:
+def flights_to_record(policy: str, bad: np.ndarray, d_min: np.ndarray | None = None,
+                      max_bad: int = 0) -> np.ndarray:
     """Indices of one cell's flights (one controller) that get an .rrd under ``evaluate.record``.
 
     Args:
         policy: ``all``, ``first_and_bad`` (flight 0 and every bad flight) or ``none``.
         bad: (E,) bool, flight e had a collision or a separation.
+        d_min: (E,) the flights' d_min [m]; with ``max_bad``, the bad flights kept are the lowest.
+        max_bad: record at most this many bad flights per cell, the worst (0: all). A controller
+            that fails every flight (IL4MRC) would otherwise fill the disk with recordings that
+            ``i2sl review`` regenerates on request.
     """
     bad = np.asarray(bad, dtype=bool)
     if policy == "all":
@@ -37,6 +42,12 @@ def flights_to_record(policy: str, bad: np.ndarray) -> np.ndarray:
     if policy == "none":
         return np.zeros(0, dtype=np.int64)
     keep = bad.copy()
+    if max_bad and keep.sum() > max_bad:
+        order = np.flatnonzero(keep)
+        if d_min is not None:
+            order = order[np.argsort(np.asarray(d_min)[order], kind="stable")]
+        keep[:] = False
+        keep[order[:max_bad]] = True
     keep[:1] = True
     return np.flatnonzero(keep)
 

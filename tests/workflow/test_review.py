@@ -77,6 +77,8 @@ def test_policy_indices() -> None:
     np.testing.assert_array_equal(flights_to_record("first_and_bad", bad), [0, 1, 3])
     np.testing.assert_array_equal(flights_to_record("all", bad), [0, 1, 2, 3])
     assert len(flights_to_record("none", bad)) == 0
+    d_min = np.array([0.9, 0.4, 0.8, 0.3])
+    np.testing.assert_array_equal(flights_to_record("first_and_bad", bad, d_min, max_bad=1), [0, 3])  # the worst bad one
 
 
 def test_evaluation_records_first_and_bad_flights_only(evals: dict) -> None:
