@@ -113,8 +113,8 @@ TARGETS = (
      "per-CPU-second rate in the onboard row)"),
     ("onboard_distilled_latency_us", 50.0, False, "numpy's per-call overhead (~25 calls per decision)"),
     ("train_samples_per_s_bs32", 150e3, True, "per-optimiser-step overhead at batch 32 (i2sl.policy.train)"),
-    ("make_all_seconds", 300.0, False, "training: about two thirds of the wall time at ~45k windows/s "
-     "(batch 256, one thread); the rest is 3 x 240 evaluation flights and process start-up"),
+    ("make_all_seconds", 180.0, False, "the critical path: iteration 1's training, then each evaluation "
+     "(it runs beside the next iteration's training under -j2); see the split in the make-all row"),
 )
 
 
