@@ -28,7 +28,7 @@ def test_quick_bench_writes_results_with_the_required_keys(tmp_path, monkeypatch
         if key in ("vmas_ratio", "rotorpy_ratio") and saved[key] is None:  # peer not installed here
             continue
         assert isinstance(saved[key], int | float) and math.isfinite(saved[key]) and saved[key] > 0, key
-    assert saved["make_all_seconds"] == pytest.approx(123.4) and timed == [((), (), 1)]
+    assert saved["make_all_seconds"] == pytest.approx(123.4) and timed == [((), (), 2)]  # make -j2, as the Makefile
     assert "| `make all` from scratch | `make -j1 all`" in (tmp_path / "results.md").read_text()
     assert saved["machine"]["cores"] >= 1 and saved["machine"]["numpy"]
     md = (tmp_path / "results.md").read_text()
