@@ -292,14 +292,7 @@ class OnboardNet:
         if p.sincos:
             np.sin(p.az, out=p.sin)
             np.cos(p.az, out=p.az)
-        x, last = p.x, len(p.layers) - 1
-        for i, ((w, b), (o, tmp)) in enumerate(zip(p.layers, p.bufs, strict=True)):
-            np.matmul(x, w, out=o)
-            if b is not None:
-                o += b
-            if i < last:
-                self.activation(o, tmp)
-            x = o
+        x = self._mlp(p.x, p.layers, p.bufs)
         got = ok[1:, -1]  # (K,) newest reading received
         n = max(int(np.count_nonzero(got)), 1)
         rx, ry, rz = (got.astype(np.float32) @ x[1:, 3:]).tolist()
