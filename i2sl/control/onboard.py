@@ -111,10 +111,6 @@ class OnboardNet:
             x = o
         return x
 
-    def _mlp_t(self, x: np.ndarray, layers: list, bufs: list) -> np.ndarray:
-        """:meth:`_mlp` feature-major."""
-        return self._mlp(x, layers, bufs, feature_major=True)
-
     # -- the generic path (paper model, and the reference of the fast one) -------------------------
 
     def _encode(self, r: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -186,8 +182,8 @@ class OnboardNet:
         if plan.sincos:
             np.sin(raw[AZ], out=sc.sin)
             np.cos(raw[AZ], out=raw[AZ])
-        mig = self._mlp_t(sc.lead, plan.f1, sc.h1)  # (3, B)
-        per = self._mlp_t(sc.nb, plan.f2, sc.h2).reshape(3, s - 1, b)
+        mig = self._mlp(sc.lead, plan.f1, sc.h1, feature_major=True)  # (3, B)
+        per = self._mlp(sc.nb, plan.f2, sc.h2, feature_major=True).reshape(3, s - 1, b)
         got = sc.got  # (K, B) newest reading received, weights of the mean
         np.copyto(got, ok[-1, 1:])
         if keep is not None:
