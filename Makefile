@@ -14,7 +14,7 @@ N ?=
 # ITERATIONS, OVR, SCALE, N and RUN given on the command line reach the chain's make through MAKEFLAGS.
 CHAIN_MAKE = $(MAKE) --no-print-directory -f workflows/iterations.mk I2SL=$(I2SL)
 
-.PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph
+.PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph experts
 
 # Two jobs by default: evaluation i flies beside iteration i+1's collection and training (2 cores).
 JOBS ?= 2
@@ -60,6 +60,12 @@ iteration: $(STAMP)
 
 report: $(STAMP)
 	$(CHAIN_MAKE) report
+
+# One chain per other expert (runs/expert-<x>/report/report.md): the default chain is reynolds_safe
+# (runs/chain), the paper's reynolds is `make all RUN=runs/recipe-paper OVR=recipe=paper`.
+EXPERTS ?= olfati_saber vasarhelyi
+experts: $(STAMP)
+	for x in $(EXPERTS); do $(CHAIN_MAKE) -j$(JOBS) all RUN=runs/expert-$$x OVR="flocking=$$x $(OVR)" || exit 1; done
 
 chain-clean:
 	$(CHAIN_MAKE) chain-clean

@@ -37,7 +37,8 @@ def iteration_table(cfg: I2SLConfig, evals: list[pd.DataFrame]) -> pd.DataFrame:
                            samples=t.get("samples"), val_loss=t.get("val_loss"),
                            val_nmse_f2=t.get("val_nmse_reynolds")))
     last = evals[-1]
-    for name, label in (("oracle", "oracle (true positions)"), ("inverted", "sensor-inverted Reynolds"),
+    for name, label in (("oracle", f"oracle ({cfg.flocking.expert}, true positions)"),
+                        ("inverted", f"sensor-inverted {cfg.flocking.expert}"),
                         ("il4mrc", "IL4MRC (kNN, 7 actions)")):
         if (last.controller == name).any():
             rows.append(pooled(last[last.controller == name], label))
