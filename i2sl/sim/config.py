@@ -22,10 +22,12 @@ class VehicleConfig:
     mass_kg: float = 1.5  # IRIS take-off mass [kg]
     width_m: float = 0.47  # IRIS width [m] (informative; collision uses sim.collision_distance_m)
     drag_n_per_ms: float = 0.35  # linear drag coefficient [N/(m/s)]
-    vel_p_xy: float = 1.8  # horizontal velocity-loop gain [1/s] (PX4 MPC_XY_VEL_P_ACC)
-    vel_p_z: float = 4.0  # vertical velocity-loop gain [1/s] (PX4 MPC_Z_VEL_P_ACC)
-    tau_attitude_s: float = 0.10  # first-order lag of the tilt (horizontal acceleration) [s]
-    tau_thrust_s: float = 0.05  # first-order lag of the collective thrust [s]
+    # The velocity gains and lags are fitted to RotorPy's IRIS-like rigid body (i2sl fidelity: worst
+    # rise-time gap 35 % -> 9 %); sim=px4_v1 is the earlier nominal set (1.8, 4.0, 0.10, 0.05).
+    vel_p_xy: float = 1.3026  # horizontal velocity-loop gain [1/s] (fitted; PX4 MPC_XY_VEL_P_ACC 1.8)
+    vel_p_z: float = 5.4903  # vertical velocity-loop gain [1/s] (fitted; PX4 MPC_Z_VEL_P_ACC 4.0)
+    tau_attitude_s: float = 0.0602  # first-order lag of the tilt (horizontal acceleration) [s] (fitted; was 0.10)
+    tau_thrust_s: float = 0.0172  # first-order lag of the collective thrust [s] (fitted; was 0.05)
     tilt_max_deg: float = 35.0  # tilt limit [deg] (PX4 MPC_TILTMAX_AIR)
     acc_max_xy: float = 3.0  # horizontal acceleration limit [m/s^2] (PX4 MPC_ACC_HOR)
     acc_max_up: float = 4.0  # upward acceleration limit [m/s^2] (PX4 MPC_ACC_UP_MAX)
