@@ -43,6 +43,7 @@ class PathsConfig:
 
 
 RECORD_POLICIES = ("all", "first_and_bad", "none")  # evaluate.record
+EVAL_PATHS = ("zigzag", "square", "staircase")  # evaluate.experiments (i2sl.workflow.evaluate.PATHS)
 
 
 @dataclass(kw_only=True)
@@ -50,7 +51,7 @@ class EvaluateConfig:
     """Evaluation flights (i2sl evaluate)."""
 
     flights: int = 20  # seeded flights per (experiment, spawn) cell
-    experiments: list[str] = field(default_factory=lambda: ["zigzag", "square"])  # leader paths flown
+    experiments: list[str] = field(default_factory=lambda: ["zigzag", "square", "staircase"])  # leader paths flown
     spawns: list[str] = field(default_factory=lambda: ["line", "random"])  # spawn kinds flown
     controllers: list[str] = field(default_factory=lambda: ["learned", "oracle", "inverted", "il4mrc"])  # compared
     rrd: bool = True  # false records no .rrd at all (older spelling of record=none)
@@ -69,7 +70,7 @@ class EvaluateConfig:
         for s in self.spawns:
             check(s in ("line", "random"), "evaluate.spawns", s, "must be among ('line', 'random')")
         for x in self.experiments:
-            check(x in ("zigzag", "square"), "evaluate.experiments", x, "must be among ('zigzag', 'square')")
+            check(x in EVAL_PATHS, "evaluate.experiments", x, f"must be among {EVAL_PATHS}")
 
 
 @dataclass(kw_only=True)
@@ -127,6 +128,9 @@ class I2SLConfig:
 
     def __post_init__(self) -> None:
         check(self.controller in CONTROLLERS, "controller", self.controller, f"must be one of {CONTROLLERS}")
+        check(self.leader.climb_share == 0 or self.leader.climb_band_m < self.sim.takeoff_altitude_m,
+              "leader.climb_band_m", self.leader.climb_band_m,
+              f"must be < sim.takeoff_altitude_m={self.sim.takeoff_altitude_m} (a descent would reach the ground)")
 
 
 def register() -> None:

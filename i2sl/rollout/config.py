@@ -8,7 +8,7 @@ import numpy as np
 
 from i2sl.errors import check
 
-PILOTS = ("random", "zigzag", "square", "waypoints")
+PILOTS = ("random", "zigzag", "square", "staircase", "waypoints")
 CONTROLLERS = ("oracle", "learned", "inverted", "il4mrc", "exported", "distilled")  # exported/distilled: models/iter<i>/controller[_small].npz
 
 
@@ -16,16 +16,20 @@ CONTROLLERS = ("oracle", "learned", "inverted", "il4mrc", "exported", "distilled
 class LeaderConfig:
     """The remotely piloted leader (agent 0)."""
 
-    pilot: str = "zigzag"  # "random", "zigzag", "square" or "waypoints"
+    pilot: str = "zigzag"  # "random", "zigzag", "square", "staircase" or "waypoints"
     speed_ms: float = 1.0  # leader speed [m/s] (paper: 1.0 in zigzag/square, 0.7 while collecting)
     head_start_s: float = 5.0  # the leader moves this long before the followers [s] (paper §3.4)
     head_start_direction: list[float] = field(default_factory=lambda: [0.0, -1.0, 0.0])  # zigzag/square head start; -y: away from the line spawn (see README)
     leg_m: float = 6.0  # zigzag/square leg length [m] (original: about 6 m)
     repeats: int = 3  # how often the zigzag (3) or square (2) pattern is flown
+    step_m: float = 3.0  # pilot="staircase": height of each step, climbed out and descended back [m]
     path: str | None = None  # pilot="waypoints": CSV with header x,y,z, relative to the leader's start [m]
     duration_s: float = 80.0  # pilot="random": how long the leader flies [s] (paper: 80)
     turn_every_s: float = 0.0  # pilot="random": mean time between random heading changes [s] (0 = one straight line, the paper)
     speed_min_ms: float = 0.0  # pilot="random": per-episode speed uniform in [speed_min_ms, speed_ms] (0 = always speed_ms)
+    climb_share: float = 0.0  # pilot="random": share of legs that also climb or descend (0 = horizontal, the paper)
+    climb_rate_ms: float = 0.0  # pilot="random": a climbing leg's vertical speed, uniform in [-climb_rate_ms, climb_rate_ms] [m/s]
+    climb_band_m: float = 10.0  # pilot="random": the leader's altitude stays within this of its start [m]
     acceptance_m: float = 0.25  # a waypoint counts as reached within this distance [m]
 
     def __post_init__(self) -> None:
@@ -41,6 +45,17 @@ class LeaderConfig:
         check(self.turn_every_s >= 0, "leader.turn_every_s", self.turn_every_s, "must be >= 0")
         check(0 <= self.speed_min_ms <= self.speed_ms, "leader.speed_min_ms", self.speed_min_ms,
               "must be in [0, leader.speed_ms]")
+        check(self.step_m >= 0, "leader.step_m", self.step_m, "must be >= 0 (0: the flat square)")
+        check(0 <= self.climb_share <= 1, "leader.climb_share", self.climb_share, "must be in [0, 1]")
+        check(self.climb_band_m >= 0, "leader.climb_band_m", self.climb_band_m, "must be >= 0")
+        slowest = self.speed_min_ms if self.speed_min_ms > 0 else self.speed_ms
+        check(0 <= self.climb_rate_ms <= slowest, "leader.climb_rate_ms", self.climb_rate_ms,
+              f"must be in [0, {slowest}] (the slowest leader speed: a leg's 3-D speed bounds its climb)")
+        if self.climb_share > 0:
+            check(self.climb_rate_ms > 0, "leader.climb_rate_ms", self.climb_rate_ms,
+                  "must be > 0 when leader.climb_share > 0")
+            check(self.climb_band_m > 0, "leader.climb_band_m", self.climb_band_m,
+                  "must be > 0 when leader.climb_share > 0")
         check(self.pilot != "waypoints" or bool(self.path), "leader.path", self.path,
               "is required with experiment=waypoints (a CSV file with header x,y,z)")
 

@@ -1,4 +1,4 @@
-"""The leader's pilots: straight random direction, zigzag, square, or a waypoint file."""
+"""The leader's pilots: random legs (optionally climbing), zigzag, square, staircase, or a waypoint file."""
 
 from __future__ import annotations
 
@@ -15,6 +15,11 @@ from i2sl.sim.spawn import segment_distance
 # Original legs (FACTS.md): unit directions flown one after the other, leg_m each.
 ZIGZAG_LEGS = ((-1, 0, 0), (-1, 0, 0), (0, -1, 0), (1, 0, 0), (1, 0, 0), (0, -1, 0))
 SQUARE_LEGS = ((-1, 0, 0), (-1, 0, 0), (0, -1, 0), (0, -1, 0), (1, 0, 0), (1, 0, 0), (0, 1, 0), (0, 1, 0))
+# The staircase: the square seen from above; the first leg of each side also climbs (out: -x, -y)
+# or descends (back: +x, +y) one step of step_m, the second leg is level, so each lap goes
+# 0 -> 1 -> 1 -> 2 -> 2 -> 1 -> 1 -> 0 -> 0 steps above the start.
+STAIRCASE_STEPS = (1, 0, 1, 0, -1, 0, -1, 0)
+FIXED_PATHS = ("zigzag", "square", "staircase")  # pilots whose path draws nothing
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,18 +72,46 @@ def read_waypoints(path: str | Path) -> np.ndarray:
     return pts
 
 
+def fold_band(z: np.ndarray, band: float) -> np.ndarray:
+    """Reflect altitudes z [m] (any shape) into [-band, band] like a triangle wave (1-Lipschitz)."""
+    return np.abs(np.mod(z - band, 4 * band) - 2 * band) - band
+
+
+def _climbs(cfg: LeaderConfig, rng: np.random.Generator, dur: np.ndarray, run: np.ndarray) -> np.ndarray:
+    """Vertical extent dz (E, L) [m] of every random leg of duration ``dur`` (E, L) [s] and 3-D
+    length ``run`` (E, L) [m].
+
+    A share ``climb_share`` of the legs climbs or descends at a vertical speed uniform in
+    [-climb_rate_ms, climb_rate_ms]. The altitude at every waypoint is reflected into
+    +-``climb_band_m`` of the start (:func:`fold_band`), so the straight legs between waypoints
+    stay in the band and no leg climbs faster than drawn.
+    """
+    climbing = rng.random(dur.shape) < cfg.climb_share  # (E, L)
+    vz = rng.uniform(-cfg.climb_rate_ms, cfg.climb_rate_ms, size=dur.shape) * climbing  # (E, L) [m/s]
+    dz = np.clip(vz * dur, -run, run)  # (E, L) a leg's 3-D speed bounds its climb
+    z = fold_band(np.cumsum(dz, axis=1), cfg.climb_band_m)  # (E, L) waypoint altitudes, in the band
+    return np.diff(z, axis=1, prepend=0.0)
+
+
 def _random_path(cfg: LeaderConfig, rng: np.random.Generator, worlds: int, speed: np.ndarray) -> np.ndarray:
     """One random horizontal direction per episode (the paper), or a random walk of straight legs
-    with a new uniformly random heading every Exp(turn_every_s) seconds; (E, W, 3) [m]."""
+    with a new uniformly random heading every Exp(turn_every_s) seconds; (E, W, 3) [m].
+
+    With ``climb_share`` > 0 a share of the legs also climbs or descends (:func:`_climbs`): a leg
+    keeps its 3-D length speed x duration, its horizontal extent is what the climb leaves. With
+    ``climb_share`` = 0 nothing more is drawn, so old seeds fly the same paths.
+    """
     if cfg.turn_every_s <= 0:
-        phi = rng.random(worlds) * 2 * np.pi
-        wp = np.stack([np.cos(phi), np.sin(phi), np.zeros(worlds)], axis=-1) * (speed * cfg.duration_s)[:, None]
-        return wp[:, None, :]
-    legs = int(np.ceil(3 * cfg.duration_s / cfg.turn_every_s)) + 1  # enough legs to outlast the episode
-    dur = rng.exponential(cfg.turn_every_s, size=(worlds, legs))
-    dur[:, -1] = cfg.duration_s  # the last leg never ends before the episode does
-    phi = rng.random((worlds, legs)) * 2 * np.pi
-    step = np.stack([np.cos(phi), np.sin(phi), np.zeros_like(phi)], axis=-1) * (speed[:, None] * dur)[..., None]
+        dur = np.full((worlds, 1), cfg.duration_s)
+    else:
+        legs = int(np.ceil(3 * cfg.duration_s / cfg.turn_every_s)) + 1  # enough legs to outlast the episode
+        dur = rng.exponential(cfg.turn_every_s, size=(worlds, legs))
+        dur[:, -1] = cfg.duration_s  # the last leg never ends before the episode does
+    phi = rng.random(dur.shape) * 2 * np.pi  # (E, L) headings
+    run = speed[:, None] * dur  # (E, L) 3-D length of each leg [m]
+    dz = _climbs(cfg, rng, dur, run) if cfg.climb_share > 0 else np.zeros_like(run)
+    flat = np.sqrt(np.maximum(run**2 - dz**2, 0.0)) if cfg.climb_share > 0 else run  # (E, L) horizontal [m]
+    step = np.stack([np.cos(phi) * flat, np.sin(phi) * flat, dz], axis=-1)  # (E, L, 3)
     return np.cumsum(step, axis=1)
 
 
@@ -90,10 +123,12 @@ def relative_path(cfg: LeaderConfig, rng: np.random.Generator, worlds: int,
     if cfg.pilot == "waypoints":
         pts = read_waypoints(cfg.path or "")
         return np.broadcast_to(pts, (worlds, *pts.shape)).copy()
-    legs = ZIGZAG_LEGS if cfg.pilot == "zigzag" else SQUARE_LEGS
+    legs = np.asarray(ZIGZAG_LEGS if cfg.pilot == "zigzag" else SQUARE_LEGS, dtype=float) * cfg.leg_m
+    if cfg.pilot == "staircase":  # the square from above, each side one step up (out) or down (back)
+        legs[:, 2] = np.asarray(STAIRCASE_STEPS, dtype=float) * cfg.step_m
     head = np.asarray(cfg.head_start_direction, dtype=float)
     head = head / np.linalg.norm(head) * cfg.speed_ms * cfg.head_start_s
-    steps = [head] + [np.asarray(leg, dtype=float) * cfg.leg_m for leg in legs] * cfg.repeats
+    steps = [head] + list(legs) * cfg.repeats
     wp = np.cumsum(np.stack(steps), axis=0)
     return np.broadcast_to(wp, (worlds, *wp.shape)).copy()
 
@@ -102,10 +137,10 @@ CLEAR_AFTER_S = 5.0  # the leader's path is kept clear this long after the follo
 
 
 def head_start_path(cfg: LeaderConfig) -> np.ndarray | None:
-    """The leader's first ``head_start_s + CLEAR_AFTER_S`` seconds of a fixed path (zigzag, square)
+    """The leader's first ``head_start_s + CLEAR_AFTER_S`` seconds of a fixed path (zigzag, square, staircase)
     as polyline vertices (K, 3) after its start [m]; None where the first direction is drawn per
     flight (random: see :func:`make_pilot`) or read from a file (waypoints)."""
-    if cfg.pilot not in ("zigzag", "square"):
+    if cfg.pilot not in FIXED_PATHS:
         return None
     wp = relative_path(cfg, np.random.default_rng(0), 1)[0]  # (W, 3) fixed paths draw nothing
     length = cfg.speed_ms * (cfg.head_start_s + CLEAR_AFTER_S)

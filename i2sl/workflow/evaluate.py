@@ -26,7 +26,8 @@ from i2sl.workflow.build import make_controller, world_from_config
 from i2sl.workflow.seeding import derive_rng
 from i2sl.workflow.worst import flights_to_record, is_bad, rrd_path, worst_markdown
 
-PATHS = {"zigzag": {"pilot": "zigzag", "repeats": 3}, "square": {"pilot": "square", "repeats": 2}}
+PATHS = {"zigzag": {"pilot": "zigzag", "repeats": 3}, "square": {"pilot": "square", "repeats": 2},
+         "staircase": {"pilot": "staircase", "repeats": 2}}  # the keys are schema.EVAL_PATHS
 BAR = 0.25  # the bar: median d_min and d_max within +-25 % of the oracle's
 
 

@@ -44,6 +44,13 @@ def iteration_table(cfg: I2SLConfig, evals: list[pd.DataFrame]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def _cells(df: pd.DataFrame) -> str:
+    """The paths and spawns an evaluation flew, in its order, e.g. "zigzag, square and staircase; line and random spawns"."""
+    def words(xs: list[str]) -> str:
+        return xs[0] if len(xs) == 1 else ", ".join(xs[:-1]) + " and " + xs[-1]
+    return f"{words(list(dict.fromkeys(df.experiment)))}; {words(list(dict.fromkeys(df.spawn)))} spawns"
+
+
 def _md(df: pd.DataFrame) -> str:
     cols = ["row", "beta", "samples", "val_loss", "val_nmse_f2", "flights", "collision_flights",
             "follower_collision_flights", "separation_flights", "median_d_min", "median_d_max", "mean_leader_distance"]
@@ -90,8 +97,8 @@ def run_report(cfg: I2SLConfig, out: Path) -> dict:
               collision_m=cfg.sim.collision_distance_m)
     final = summarize(evals[-1])
     text = (f"# I2SL report: {n} iterations, model={cfg.model.name}, sensor={cfg.sensor.profile}\n\n"
-            "Learned rows pool every evaluation flight of that iteration (zigzag and square, line and random "
-            "spawns); the oracle and the baseline rows come from the last iteration's evaluation (same seeds).\n\n"
+            f"Learned rows pool every evaluation flight of that iteration ({_cells(evals[-1])}); the oracle "
+            "and the baseline rows come from the last iteration's evaluation (same seeds).\n\n"
             + _md(table) + f"\n## Iteration {n} per cell\n\n" + markdown_table(final)
             + "\n![trajectories](trajectories.png)\n\n![distances](distances.png)\n")
     (out / "report.md").write_text(text)
