@@ -193,7 +193,7 @@ def _evaluate_body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
 
 @app.command(epilog=config_help())
 def evaluate(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
-    """Fly K seeded zigzag/square flights from both spawns: learned vs oracle vs sensor baseline."""
+    """Fly K seeded zigzag/square/staircase flights from both spawns: learned vs oracle vs sensor baseline."""
     run_command("evaluate", overrides, _evaluate_body, show_cfg=show_cfg)
 
 
