@@ -61,6 +61,9 @@ class OnboardNet:
             raise UserError(f"{source}: controller file lacks or garbles {exc} (export it again)") from None
         if self.kind not in ("set", "paper"):
             raise UserError(f"{source}: unknown model kind {self.kind!r}")
+        if str(model.get("received", "newest")) != "newest":  # ModelConfig.received=window is torch-only
+            raise UserError(f"{source}: model.received={model.get('received')!r} is not implemented onboard "
+                            "(the onboard controller averages over neighbours whose newest reading arrived)")
         k = self.followers - 1
         d1 = self.history * self.channels
         d2 = d1 if self.kind == "set" else d1 * k

@@ -9,6 +9,7 @@ from i2sl.errors import check
 ARCHITECTURES = ("paper", "set")
 ACTIVATIONS = ("sigmoid", "relu", "tanh", "silu")
 ANGLE_ENCODINGS = ("raw", "sincos")
+RECEIVED_RULES = ("newest", "window")
 SCHEDULES = ("constant", "cosine")
 PRECISIONS = ("fp32", "bf16")
 DEVICES = ("cpu", "auto", "cuda")
@@ -25,6 +26,7 @@ class ModelConfig:
     activation: str = "sigmoid"  # hidden activation (paper: sigmoid)
     dropout: float = 0.5  # dropout over the concatenated input (paper: 0.5)
     angle_encoding: str = "raw"  # "raw" angles (paper) or "sincos"
+    received: str = "newest"  # set model: a neighbour joins F2's mean when its "newest" reading arrived, or any in its "window"
 
     def __post_init__(self) -> None:
         check(self.name in ARCHITECTURES, "model.name", self.name, f"must be one of {ARCHITECTURES}")
@@ -35,6 +37,7 @@ class ModelConfig:
         check(0 <= self.dropout < 1, "model.dropout", self.dropout, "must be in [0, 1)")
         check(self.angle_encoding in ANGLE_ENCODINGS, "model.angle_encoding", self.angle_encoding,
               f"must be one of {ANGLE_ENCODINGS}")
+        check(self.received in RECEIVED_RULES, "model.received", self.received, f"must be one of {RECEIVED_RULES}")
 
 
 @dataclass(kw_only=True)
@@ -58,6 +61,8 @@ class TrainerConfig:
     device: str = "cpu"  # "cpu", "cuda", or "auto" (a GPU where one exists, else the CPU)
     val_samples: int = 0  # cap on validation windows per epoch, a fixed random subset (0 = all)
     warm_max_epochs: int = 0  # epoch cap when warm-starting from the previous iteration's model (0: max_epochs)
+    close_weight: float = 0.0  # extra loss weight of close encounters: a row whose Reynolds label exceeds close_label_ms weighs 1 + close_weight (0 = off)
+    close_label_ms: float = 1.0  # Reynolds-label norm that marks a close encounter [m/s] (reynolds_safe: 3 m^2/s / d, i.e. d < 3 m for one neighbour)
 
     def __post_init__(self) -> None:
         check(self.lr > 0, "trainer.lr", self.lr, "must be > 0")
@@ -76,6 +81,8 @@ class TrainerConfig:
         check(self.precision in PRECISIONS, "trainer.precision", self.precision, f"must be one of {PRECISIONS}")
         check(self.device in DEVICES, "trainer.device", self.device, f"must be one of {DEVICES}")
         check(self.val_samples >= 0, "trainer.val_samples", self.val_samples, "must be >= 0 (0: all)")
+        check(self.close_weight >= 0, "trainer.close_weight", self.close_weight, "must be >= 0 (0: off)")
+        check(self.close_label_ms > 0, "trainer.close_label_ms", self.close_label_ms, "must be > 0")
         check(self.warm_max_epochs >= 0, "trainer.warm_max_epochs", self.warm_max_epochs, "must be >= 0 (0: max_epochs)")
 
     def epochs(self, warm: bool) -> int:

@@ -37,6 +37,7 @@ class I2SLNet(nn.Module):
     def __init__(self, cfg: ModelConfig, layout: FeatureLayout) -> None:
         super().__init__()
         self.kind = cfg.name
+        self.received_rule = cfg.received  # "newest" or "window" (ModelConfig.received)
         self.layout = layout
         c, h, k = layout.channels, layout.history, layout.followers - 1
         self.register_buffer("mean", torch.zeros(c))
@@ -54,11 +55,16 @@ class I2SLNet(nn.Module):
         """Encoded, standardised inputs (..., C) of raw readings (..., 4)."""
         return (encode(raw, self.layout) - self.mean) / self.std
 
-    @staticmethod
-    def received(neighbours: torch.Tensor) -> torch.Tensor:
-        """(B, K) bool, the newest reading of each neighbour was received (and finite)."""
-        newest = neighbours[:, :, -1]
-        return (newest[..., VALID] > 0.5) & torch.isfinite(newest).all(-1)
+    def received(self, neighbours: torch.Tensor) -> torch.Tensor:
+        """(B, K) bool, the neighbour joins F2's mean: its newest reading (``received=newest``) or any
+        reading of its window (``received=window``) arrived valid and finite; neighbours (B, K, H, 4)."""
+        ok = (neighbours[..., VALID] > 0.5) & torch.isfinite(neighbours).all(-1)  # (B, K, H)
+        return ok.any(-1) if self.received_rule == "window" else ok[..., -1]
+
+    def window_received(self, got: torch.Tensor, w: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
+        """:meth:`received` in the training loop's layout: got (K, R) per row, w (B, H) window rows,
+        rows (B,) the windows' own rows; returns (K, B)."""
+        return got[:, w].any(-1) if self.received_rule == "window" else got[:, rows]
 
     def heads(self, leader: torch.Tensor, neighbours: torch.Tensor, got: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """F1 and F2 on standardised inputs: leader (B, H, C), neighbours (B, K, H, C), got (B, K)."""

@@ -77,6 +77,13 @@ def _clip(labels: np.ndarray, clip: float) -> np.ndarray:
     return labels * np.minimum(1.0, clip / np.maximum(n, 1e-12))
 
 
+def close_weights(label_reynolds: np.ndarray, weight: float, threshold_ms: float) -> torch.Tensor:
+    """(R,) float32 loss weight per row: 1 + ``weight`` where the Reynolds label (R, 3) [m/s] is longer
+    than ``threshold_ms`` (a neighbour close by: the separation term grows as 1/d), else 1."""
+    close = np.linalg.norm(label_reynolds, axis=-1) > threshold_ms
+    return torch.from_numpy((1.0 + weight * close).astype(np.float32))
+
+
 def train_model(data: TrainingData, model_cfg: ModelConfig, trainer_cfg: TrainerConfig, layout: FeatureLayout,
                 seed: int, init: I2SLNet | None = None,
                 on_batch: Callable[[int, int, int], None] | None = None) -> TrainResult:
@@ -140,6 +147,7 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
     nb = torch.from_numpy(np.ascontiguousarray(data.neighbours, dtype=np.float32))
     y_m = torch.from_numpy(data.label_migration.astype(np.float32)).to(device)
     y_r = torch.from_numpy(_clip(data.label_reynolds, tc.label_clip_ms).astype(np.float32)).to(device)
+    row_w = close_weights(data.label_reynolds, tc.close_weight, tc.close_label_ms).to(device)  # (R,)
     if init is not None:
         net = copy.deepcopy(init)
     else:
@@ -179,9 +187,14 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
             rows = order[b * bs:(b + 1) * bs]
             w = widx[rows]  # (B, H)
             with autocast:
-                mig, rey = net.heads_kmajor(e_lead[w], e_nb[:, w], got[:, rows])
-            loss = (torch.mean((mig.float() - y_m[rows]) ** 2) * 3
-                    + torch.mean((rey.float() - y_r[rows]) ** 2) * 3)
+                mig, rey = net.heads_kmajor(e_lead[w], e_nb[:, w], net.window_received(got, w, rows))
+            if tc.close_weight > 0:  # weighted mean over the batch (close encounters count more)
+                wb = row_w[rows] / row_w[rows].sum()
+                loss = ((((mig.float() - y_m[rows]) ** 2).sum(-1) * wb).sum()
+                        + (((rey.float() - y_r[rows]) ** 2).sum(-1) * wb).sum())
+            else:
+                loss = (torch.mean((mig.float() - y_m[rows]) ** 2) * 3
+                        + torch.mean((rey.float() - y_r[rows]) ** 2) * 3)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
@@ -223,7 +236,7 @@ def evaluate_mse(net: I2SLNet, e_lead: torch.Tensor, e_nb: torch.Tensor, got: to
     for b in range(0, len(rows), batch):
         r = torch.from_numpy(rows[b:b + batch]).to(e_lead.device)
         w = widx[r]
-        mig, rey = net.heads_kmajor(e_lead[w], e_nb[:, w], got[:, r])
+        mig, rey = net.heads_kmajor(e_lead[w], e_nb[:, w], net.window_received(got, w, r))
         sm += float(((mig - y_m[r]) ** 2).sum())
         sr += float(((rey - y_r[r]) ** 2).sum())
     n = max(len(rows), 1)
