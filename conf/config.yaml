@@ -14,4 +14,5 @@ defaults:
   - trainer: default
   - scale: small
   - recipe: default
+  - faults: none
   - _self_

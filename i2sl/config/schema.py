@@ -24,6 +24,7 @@ from i2sl.rollout.config import (
     IterationConfig,
     LeaderConfig,
 )
+from i2sl.rollout.faults import FaultsConfig
 from i2sl.sensors.config import SensorConfig
 from i2sl.sim.config import SimConfig, SwarmConfig
 
@@ -124,9 +125,11 @@ class I2SLConfig:
     report: ReportConfig = field(default_factory=ReportConfig)
     distill: DistillConfig = field(default_factory=DistillConfig)
     fidelity: FidelityConfig = field(default_factory=FidelityConfig)
+    faults: FaultsConfig = field(default_factory=FaultsConfig)
 
     def __post_init__(self) -> None:
         check(self.controller in CONTROLLERS, "controller", self.controller, f"must be one of {CONTROLLERS}")
+        self.faults.check_swarm(self.swarm.followers, self.experiment.max_duration_s)
 
 
 def register() -> None:

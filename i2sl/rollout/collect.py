@@ -19,6 +19,7 @@ import numpy as np
 from i2sl.control.readings import neighbour_index
 from i2sl.errors import UserError
 from i2sl.flocking.experts import expert_command
+from i2sl.rollout.faults import Fault, FaultsConfig
 from i2sl.rollout.flight import FollowerPolicy, StepRecord, run_flights
 from i2sl.rollout.world import World
 from i2sl.sim.spawn import spawn
@@ -186,13 +187,29 @@ class _Writer:
             self._raise()
 
 
+def collect_fault(cfg: FaultsConfig, worlds: int, followers: int, rng: np.random.Generator) -> Fault | None:
+    """The failed followers of a batch of collection episodes, None without any.
+
+    Each episode fails one uniformly drawn follower with probability ``cfg.collect_share`` at
+    ``cfg.time_s`` (a fixed ``cfg.follower`` stays fixed). Nothing is drawn (the batch's stream
+    is untouched) unless a fault is configured with a share > 0.
+    """
+    if not cfg.active or cfg.collect_share <= 0:
+        return None
+    hit = rng.random(worlds) < cfg.collect_share  # (E,)
+    agent = rng.integers(1, followers + 1, size=worlds) if cfg.follower < 1 else np.full(worlds, cfg.follower)
+    return Fault(agent=np.where(hit, agent, -1).astype(np.int64), time_s=cfg.time_s, radio_on=cfg.radio_on)
+
+
 def collect_batch(world: World, policy: FollowerPolicy, episode_ids: np.ndarray, rng: np.random.Generator, *,
                   history: int, max_duration_s: float, chunk_steps: int, on_chunk: Callable[[Chunk], None],
                   keep: int = 0, on_progress: Callable[[int], None] | None = None,
                   background: bool = True) -> list[StepRecord]:
     """Fly one batch of collection episodes (one world each) and stream their rows.
 
-    An episode ends on collision, separation or its time limit (``max_duration_s``).
+    An episode ends on collision, separation or its time limit (``max_duration_s``). With
+    ``faults.collect_share`` > 0 that share of episodes (drawn from ``rng``) has a failed
+    follower (:func:`collect_fault`).
 
     Args:
         world: the collection world (random pilot, mixed spawn).
@@ -212,12 +229,13 @@ def collect_batch(world: World, policy: FollowerPolicy, episode_ids: np.ndarray,
         the step records of the first ``keep`` worlds.
     """
     start, _ = spawn(episode_ids.size, world.swarm, world.sim.takeoff_altitude_m, rng)
+    fault = collect_fault(world.faults, episode_ids.size, world.swarm.followers, rng)
     writer = _Writer(on_chunk) if background else None
     sink = _ChunkSink(world, episode_ids, chunk_steps, writer.submit if writer else on_chunk, keep)
     failed = True
     try:
         run_flights(world, policy, start, rng, history=history, max_duration_s=max_duration_s, tail_s=0.0,
-                    on_step=sink, on_progress=on_progress)
+                    on_step=sink, on_progress=on_progress, fault=fault)
         sink.flush()
         failed = False
     finally:

@@ -8,6 +8,7 @@ import numpy as np
 
 from i2sl.control.interface import ReadingsController, TruthController
 from i2sl.rollout.config import ExperimentConfig
+from i2sl.rollout.faults import check_fault_time, make_fault
 from i2sl.rollout.flight import StepRecord, controller_policy, run_flights
 from i2sl.rollout.log import FlightLog
 from i2sl.rollout.pilot import head_start_path
@@ -35,10 +36,15 @@ def fly_experiment(world: World, controller: TruthController | ReadingsControlle
         controller: the followers' controller.
         exp: experiment config (flights, tail, limits).
         rng: generator, derived from the run's root seed.
-        seed: the root seed, recorded per flight as ``seed + index``.
+        seed: the root seed, recorded per flight as ``seed + index`` (also the seed of each
+            flight's failed follower under ``world.faults``).
         on_progress: called with the step index.
     """
     e = exp.flights
+    world.faults.check_swarm(world.swarm.followers, exp.max_duration_s)
+    check_fault_time(world.faults, world.leader, exp.tail_s, exp.name)
+    seeds = seed + np.arange(e)
+    fault = make_fault(world.faults, seeds, world.swarm.followers)
     start, _ = spawn(e, world.swarm, world.sim.takeoff_altitude_m, rng, clear_path_m=head_start_path(world.leader))
     controller.reset(e)
     sink = _Accumulator()
@@ -46,6 +52,7 @@ def fly_experiment(world: World, controller: TruthController | ReadingsControlle
     end = run_flights(world, controller_policy(controller), start, rng, history=history,
                       max_duration_s=exp.max_duration_s, tail_s=exp.tail_s,
                       stop_on_collision=exp.stop_on_collision, stop_on_separation=exp.stop_on_separation,
-                      on_step=sink, on_progress=on_progress)
-    return FlightLog.from_records(sink.records, controller=controller.name, seeds=seed + np.arange(e),
-                                  takeoff_s=end.takeoff_s, end_reason=end.reason, rejected=end.rejected)
+                      on_step=sink, on_progress=on_progress, fault=fault)
+    return FlightLog.from_records(sink.records, controller=controller.name, seeds=seeds,
+                                  takeoff_s=end.takeoff_s, end_reason=end.reason, rejected=end.rejected,
+                                  failed_agent=None if fault is None else fault.agent)

@@ -12,6 +12,7 @@ from i2sl.control.readings import ReadingWindow
 from i2sl.errors import UserError
 from i2sl.flocking.relative import FlockingCommand
 from i2sl.rollout.dagger import EXPERT, HOLD, LEARNER
+from i2sl.rollout.faults import Fault
 from i2sl.rollout.pilot import make_pilot, pilot_command
 from i2sl.rollout.world import ReadingBuffer, World, take_off
 from i2sl.sim.metrics import step_metrics
@@ -48,6 +49,19 @@ def _reads_readings(policy: FollowerPolicy) -> bool:
     """Whether a policy may look at the reading window (a readings controller or a DAgger learner)."""
     flag = getattr(policy, "reads_readings", None)
     return bool(flag) if flag is not None else getattr(policy, "learner", None) is not None
+
+
+def silence(readings: np.ndarray, failed: np.ndarray, floor_dbm: float) -> np.ndarray:
+    """Readings (E, F, N, 4) with every follower's reading of a failed follower lost.
+
+    ``failed`` (E, F) marks the failed followers (agent j + 1); a lost reading carries the
+    sensitivity floor ``floor_dbm`` [dBm] as RSS, zero angles and valid 0 (i2sl.control.readings).
+    """
+    out = readings.copy()
+    gone = np.concatenate([np.zeros((failed.shape[0], 1), dtype=bool), failed], axis=1)  # (E, N) transmitters
+    lost = np.broadcast_to(gone[:, None, :], out.shape[:3])  # (E, F, N)
+    out[lost] = np.array([floor_dbm, 0.0, 0.0, 0.0], dtype=out.dtype)
+    return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,13 +114,19 @@ class FlightEnd:
 def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np.random.Generator, *,
                 history: int, max_duration_s: float, tail_s: float, stop_on_collision: bool = True,
                 stop_on_separation: bool = True, on_step: Callable[[StepRecord], None] | None = None,
-                on_progress: Callable[[int], None] | None = None) -> FlightEnd:
+                on_progress: Callable[[int], None] | None = None, fault: Fault | None = None) -> FlightEnd:
     """Fly E worlds in lock-step until every flight has ended.
 
     A flight ends at a collision (the leader included unless ``sim.stop_at_leader_contact`` is
     off) or separation (if enabled), ``tail_s`` after its leader finished
     the path, or at ``max_duration_s``. Ended worlds keep being simulated (cheaper than
     compacting) but are marked not alive.
+
+    With a ``fault`` (:mod:`i2sl.rollout.faults`), from ``fault.time_s`` on each flight's failed
+    follower gets a zero velocity setpoint (it hovers where it is; ``executed_by`` says HOLD),
+    its readings are lost to the others if its radio is off, and it is excluded from the
+    separation metrics (so it neither ends the flight nor counts as a separation); its
+    collisions still count. Before ``fault.time_s`` the flight is step for step the fault-free one.
 
     Args:
         world: the world.
@@ -120,6 +140,7 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
         stop_on_separation: a separation ends the flight.
         on_step: sink called with each step's record.
         on_progress: called with the step index after each step.
+        fault: the failed follower of each flight (None: no fault).
     """
     if world.neighbour_cap and _reads_readings(policy):
         raise UserError(f"flocking.max_neighbours={world.flocking.max_neighbours}: a sensor-only controller needs "
@@ -138,8 +159,13 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
     done_since = np.full(e, -1, dtype=np.int64)
     tail_k = int(round(tail_s / dt))
     sensor_state = None  # per-link radio state of stateful profiles, threaded through the steps
+    if fault is not None and world.neighbour_cap and not fault.radio_on:
+        raise UserError("faults.radio_on=false needs the agent-indexed readings; set flocking.max_neighbours=0")
     for k in range(max_k):
+        failed = fault.failed(k * dt, n - 1) if fault is not None else None  # (E, F) bool
         readings, sensor_state = world.sense_step(state.pos, sensor_state, rng)  # (E, F, N, 4), fresh each step
+        if failed is not None and not fault.radio_on and failed.any():
+            readings = silence(readings, failed, world.sensor.sensitivity_dbm)
         window = buffer.push(readings)
         pilot, lead_cmd = pilot_command(pilot, state.pos[:, 0, :])
         cmd = np.zeros((e, n, 3))
@@ -152,8 +178,12 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
             cmd[:, 1:] = fol
         else:  # the leader's head start: followers hover and gather readings
             who = np.full((e, n - 1), HOLD, dtype=np.int8)
+        if failed is not None and failed.any():  # the failed follower hovers, whatever its controller says
+            cmd[:, 1:][failed] = 0.0
+            who = np.where(failed, HOLD, who).astype(np.int8)
         m = step_metrics(state.pos, state.vel, world.sim.collision_distance_m, world.sim.separation_distance_m,
-                         neighbours=world.neighbours(state.pos))
+                         neighbours=world.neighbours(state.pos),
+                         excluded=failed if failed is not None and failed.any() else None)
         if on_step is not None:
             on_step(StepRecord(k=k, t=k * dt, pos=state.pos, vel=state.vel, cmd=cmd,
                                readings=readings, executed_by=who, alive=alive.copy(), metrics=m,

@@ -25,6 +25,7 @@ class FlightLog:
         takeoff_s: (E,) duration of the take-off phase before t = 0 [s].
         end_reason: (E,) str, "time", "collision" or "separation".
         rejected: (E,) non-finite follower setpoints the autopilot refused (None if not counted).
+        failed_agent: (E,) agent id of the follower that failed (faults.*), -1 or None without a fault.
     """
 
     t: np.ndarray
@@ -39,6 +40,7 @@ class FlightLog:
     takeoff_s: np.ndarray
     end_reason: np.ndarray
     rejected: np.ndarray | None = None
+    failed_agent: np.ndarray | None = None
 
     @property
     def flights(self) -> int:
@@ -52,7 +54,8 @@ class FlightLog:
 
     @classmethod
     def from_records(cls, records: list, *, controller: str, seeds: np.ndarray, takeoff_s: np.ndarray,
-                     end_reason: np.ndarray, rejected: np.ndarray | None = None) -> FlightLog:
+                     end_reason: np.ndarray, rejected: np.ndarray | None = None,
+                     failed_agent: np.ndarray | None = None) -> FlightLog:
         """Stack per-step records (:class:`i2sl.rollout.flight.StepRecord`) into a log."""
         from i2sl.sim.metrics import STEP_METRICS
 
@@ -64,7 +67,8 @@ class FlightLog:
             readings=np.stack([r.readings for r in records]),
             alive=np.stack([r.alive for r in records]),
             metrics={name: np.stack([r.metrics[name] for r in records]) for name in STEP_METRICS},
-            controller=controller, seeds=seeds, takeoff_s=takeoff_s, end_reason=end_reason, rejected=rejected)
+            controller=controller, seeds=seeds, takeoff_s=takeoff_s, end_reason=end_reason, rejected=rejected,
+            failed_agent=failed_agent)
 
     def steps_of(self, flight: int) -> int:
         """Number of control steps flight ``flight`` actually flew."""

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -11,6 +11,7 @@ from i2sl.errors import UserError
 from i2sl.flocking.config import FlockingConfig
 from i2sl.physics.interface import Physics, PhysicsFactory, reduced_physics
 from i2sl.rollout.config import LeaderConfig
+from i2sl.rollout.faults import FaultsConfig
 from i2sl.sensors.channel import SensorState
 from i2sl.sensors.config import SensorConfig
 from i2sl.sensors.step import sense_step
@@ -32,10 +33,12 @@ class World:
     params: SimParams
     radio: RadioModel
     physics: Physics  # the engine every flight steps through (sim.engine)
+    faults: FaultsConfig = field(default_factory=FaultsConfig)  # a failed follower per flight (faults.kind)
 
     @classmethod
     def build(cls, *, sim: SimConfig, swarm: SwarmConfig, flocking: FlockingConfig,
-              sensor: SensorConfig, leader: LeaderConfig, physics: PhysicsFactory | None = None) -> World:
+              sensor: SensorConfig, leader: LeaderConfig, physics: PhysicsFactory | None = None,
+              faults: FaultsConfig | None = None) -> World:
         """Derive the simulator and radio parameters and the physics engine.
 
         ``physics`` builds the engine (the workflow picks it with :func:`i2sl.physics.select.physics_factory`);
@@ -47,7 +50,8 @@ class World:
             physics = reduced_physics
         params = make_params(sim, swarm, leader.speed_ms)
         return cls(sim=sim, swarm=swarm, flocking=flocking, sensor=sensor, leader=leader,
-                   params=params, radio=radio_model(sensor), physics=physics(sim, params))
+                   params=params, radio=radio_model(sensor), physics=physics(sim, params),
+                   faults=faults if faults is not None else FaultsConfig())
 
     @property
     def neighbour_cap(self) -> int:

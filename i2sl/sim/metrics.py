@@ -12,7 +12,9 @@ Per step (arrays (E,)):
 - ``leader_dist_mean`` / ``leader_dist_max``: follower-leader distance, mean / max [m];
 - ``order``: SwarmLab order, mean cosine between follower velocities (pairs) in [-1, 1];
 - ``union``: SwarmLab union, (F - components) / (F - 1) of the follower graph with links
-  shorter than the separation distance; 1 is one connected swarm.
+  shorter than the separation distance; 1 is one connected swarm;
+- ``excluded_contacts``: agents (the leader included) closer than the collision distance to an
+  excluded follower (a failed one, see :func:`step_metrics`); 0 without one.
 
 Up to :data:`EXACT_MAX_FOLLOWERS` followers every pair is looked at (exact). Past that, or when
 the caller passes the followers' k nearest neighbours (the oracle's cut-off), nothing is O(F^2):
@@ -34,7 +36,7 @@ import numpy as np
 from i2sl.sim.neighbours import Neighbours, nearest
 
 STEP_METRICS = ("d_min", "d_max", "colliding_pairs", "follower_colliding_pairs", "leader_contacts", "separated", "leader_dist_mean",
-                "leader_dist_max", "order", "union")
+                "leader_dist_max", "order", "union", "excluded_contacts")
 EXACT_MAX_FOLLOWERS = 64  # above this many followers, pair metrics use the k-nearest structure
 METRIC_NEIGHBOURS = 8  # k of that structure when the caller does not pass one
 DIAMETER_DIRECTIONS = 64  # directions (a half sphere) whose extreme agents estimate d_max
@@ -119,25 +121,34 @@ def _graph_components(nb: Neighbours, link_m: float) -> np.ndarray:
     return roots.sum(axis=1)
 
 
-def _pairs_exact(fol: np.ndarray, collision_m: float, separation_m: float) -> dict[str, np.ndarray]:
-    """Pair metrics over every follower pair (E, F, 3)."""
+def _pairs_exact(fol: np.ndarray, collision_m: float, separation_m: float,
+                 excluded: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Pair metrics over every follower pair (E, F, 3); ``excluded`` (E, F) followers are left out
+    of d_max, separated and union (an excluded follower is its own component, not counted)."""
     f = fol.shape[1]
     iu, ju = np.triu_indices(f, k=1)
     diff = fol[:, iu] - fol[:, ju]  # (E, P, 3)
     fd = np.sqrt(np.einsum("epc,epc->ep", diff, diff))  # (E, P) follower pair distances
-    separated = (fd > separation_m).any(axis=-1)
+    out_pair = np.zeros(fd.shape, dtype=bool) if excluded is None else excluded[:, iu] | excluded[:, ju]  # (E, P)
+    spread = np.where(out_pair, 0.0, fd)  # (E, P) distances of kept pairs, 0 for the others
+    n_out = np.zeros(fol.shape[0], dtype=np.int64) if excluded is None else excluded.sum(axis=-1)  # (E,)
+    kept = f - n_out  # (E,) followers the spread metrics look at
+    separated = (spread > separation_m).any(axis=-1)
     union = np.ones(fol.shape[0])
     if separated.any():  # a swarm with every pair within the separation distance is one component
         adj = np.zeros((int(separated.sum()), f, f), dtype=bool)
-        adj[:, iu, ju] = fd[separated] < separation_m
+        adj[:, iu, ju] = (fd[separated] < separation_m) & ~out_pair[separated]  # excluded ones stay isolated
         adj |= adj.transpose(0, 2, 1)
-        union[separated] = (f - _components(adj)) / max(f - 1, 1)
-    return {"d_min": fd.min(axis=-1), "d_max": fd.max(axis=-1), "colliding_pairs": (fd < collision_m).sum(axis=-1),
+        comps = _components(adj) - n_out[separated]
+        union[separated] = (kept[separated] - comps) / np.maximum(kept[separated] - 1, 1)
+    return {"d_min": fd.min(axis=-1), "d_max": spread.max(axis=-1), "colliding_pairs": (fd < collision_m).sum(axis=-1),
             "separated": separated.astype(np.int64), "union": union}
 
 
-def _pairs_nearest(fol: np.ndarray, nb: Neighbours, collision_m: float, separation_m: float) -> dict[str, np.ndarray]:
-    """Pair metrics from the k nearest lists (see the module docstring for what is estimated)."""
+def _pairs_nearest(fol: np.ndarray, nb: Neighbours, collision_m: float, separation_m: float,
+                   excluded: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Pair metrics from the k nearest lists (see the module docstring for what is estimated);
+    ``excluded`` (E, F) followers are left out of d_max, separated and union."""
     e, f, k = nb.index.shape
     close = nb.valid & (nb.dist < collision_m)  # (E, F, k) directed colliding links
     colliding = np.zeros(e, dtype=np.int64)
@@ -146,18 +157,31 @@ def _pairs_nearest(fol: np.ndarray, nb: Neighbours, collision_m: float, separati
         other = nb.index[w, i, j]
         pairs = np.unique(np.stack([w, np.minimum(i, other), np.maximum(i, other)], axis=1), axis=0)
         colliding = np.bincount(pairs[:, 0], minlength=e)
-    d_max = diameter_estimate(fol)
+    spread_pos, n_out = fol, np.zeros(e, dtype=np.int64)
+    if excluded is not None:  # an excluded follower takes a kept one's place: it adds no distance
+        n_out = excluded.sum(axis=-1)
+        stand_in = fol[np.arange(e), np.argmin(excluded, axis=-1)]  # (E, 3) the first kept follower
+        spread_pos = np.where(excluded[..., None], stand_in[:, None, :], fol)
+        nb = Neighbours(index=nb.index, dist=nb.dist, valid=nb.valid & ~excluded[:, :, None]
+                        & ~np.take_along_axis(excluded, nb.index.reshape(e, -1), axis=1).reshape(nb.index.shape))
+    d_max = diameter_estimate(spread_pos)
     separated = d_max > separation_m
     union = np.ones(e)
     if separated.any():
-        union = np.where(separated, (f - _graph_components(nb, separation_m)) / max(f - 1, 1), 1.0)
+        kept = f - n_out
+        union = np.where(separated, (kept - (_graph_components(nb, separation_m) - n_out)) / np.maximum(kept - 1, 1), 1.0)
     return {"d_min": nb.dist[:, :, 0].min(axis=1), "d_max": d_max, "colliding_pairs": colliding,
             "separated": separated.astype(np.int64), "union": union}
 
 
 def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separation_m: float,
-                 neighbours: Neighbours | None = None) -> dict[str, np.ndarray]:
+                 neighbours: Neighbours | None = None, excluded: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """All per-step metrics of E worlds.
+
+    With ``excluded`` (a failed follower, :mod:`i2sl.rollout.faults`), separation is defined over
+    the other followers only: ``d_max``, ``separated`` and ``union`` leave the excluded followers
+    out (one left behind by design neither ends the flight nor counts as a separation), while
+    ``d_min`` and every collision count still include them (and the leader).
 
     Args:
         pos: (E, N, 3) positions [m], agent 0 the leader.
@@ -166,17 +190,25 @@ def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separatio
         separation_m: separation distance [m].
         neighbours: the followers' k nearest neighbours (E, F, k) (e.g. the oracle's cut-off);
             with it, or past :data:`EXACT_MAX_FOLLOWERS` followers, pair metrics are not O(F^2).
+        excluded: (E, F) bool followers left out of ``d_max``, ``separated`` and ``union``
+            (at most F - 2 per world, so two remain); None: none.
     """
     fol = pos[:, 1:]
     f = fol.shape[1]
     if neighbours is None and f <= EXACT_MAX_FOLLOWERS:
-        out = _pairs_exact(fol, collision_m, separation_m)
+        out = _pairs_exact(fol, collision_m, separation_m, excluded)
     else:
         nb = neighbours if neighbours is not None else nearest(fol, min(METRIC_NEIGHBOURS, f - 1))
-        out = _pairs_nearest(fol, nb, collision_m, separation_m)
+        out = _pairs_nearest(fol, nb, collision_m, separation_m, excluded)
     to_leader = fol - pos[:, :1]
     lead = np.sqrt(np.einsum("efc,efc->ef", to_leader, to_leader))  # (E, F)
     contacts = (lead < collision_m).sum(axis=-1)  # (E,) followers on the leader
+    ex_contacts = np.zeros(pos.shape[0], dtype=np.int64)
+    if excluded is not None and excluded.any():  # agents on the (first) excluded follower of each world
+        has = excluded.any(axis=-1)  # (E,)
+        me = pos[np.arange(pos.shape[0]), excluded.argmax(axis=-1) + 1]  # (E, 3)
+        d = np.sqrt(np.einsum("enc,enc->en", pos - me[:, None], pos - me[:, None]))  # (E, N), 0 at itself
+        ex_contacts = np.where(has, (d < collision_m).sum(axis=-1) - 1, 0)
     return {
         "d_min": out["d_min"],
         "d_max": out["d_max"],
@@ -188,6 +220,7 @@ def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separatio
         "leader_dist_max": lead.max(axis=-1),
         "order": _order(vel[:, 1:]),
         "union": out["union"],
+        "excluded_contacts": ex_contacts,
     }
 
 
@@ -203,7 +236,8 @@ def flight_metrics(step: dict[str, np.ndarray], alive: np.ndarray, dt: float) ->
         dict of (E,) arrays: ``collisions`` (onsets of a colliding-pair count increase, the leader
         included), ``follower_collisions`` (the same over follower pairs only, the paper's count),
         ``leader_contact_steps`` (steps with a follower within the collision distance of the leader),
-        ``separations`` (onsets of separation), ``d_min``, ``d_max`` (extremes over the flight),
+        ``separations`` (onsets of separation), ``failed_collisions`` (onsets of contact with a
+        failed follower, the leader included; 0 without a fault), ``d_min``, ``d_max`` (extremes over the flight),
         ``mean_leader_distance_m``, ``max_leader_distance_m``, ``mean_order``, ``min_union``,
         ``duration_s``.
     """
@@ -224,6 +258,8 @@ def flight_metrics(step: dict[str, np.ndarray], alive: np.ndarray, dt: float) ->
         "follower_collisions": onsets(step["follower_colliding_pairs"]),
         "leader_contact_steps": np.where(a, step["leader_contacts"] > 0, False).sum(axis=0),
         "separations": onsets(step["separated"]),
+        "failed_collisions": (onsets(step["excluded_contacts"]) if "excluded_contacts" in step
+                              else np.zeros(a.shape[1], dtype=np.int64)),
         "d_min": masked(step["d_min"], np.inf).min(axis=0),
         "d_max": masked(step["d_max"], -np.inf).max(axis=0),
         "mean_leader_distance_m": masked(step["leader_dist_mean"], 0.0).sum(axis=0) / steps,

@@ -19,6 +19,7 @@ import pandas as pd
 from i2sl.config.schema import I2SLConfig
 from i2sl.rollout.config import ExperimentConfig, LeaderConfig
 from i2sl.rollout.experiment import fly_experiment
+from i2sl.rollout.faults import check_fault_time
 from i2sl.rollout.log import FlightLog
 from i2sl.sim.metrics import flight_metrics
 from i2sl.workflow import evalcache
@@ -70,6 +71,7 @@ def flight_rows(log: FlightLog, dt: float, **keys: object) -> pd.DataFrame:
     df["end_reason"] = log.end_reason
     if log.rejected is not None:
         df["rejected_setpoints"] = log.rejected
+    df["failed_agent"] = log.failed_agent if log.failed_agent is not None else -1  # faults.*: -1 none
     return df
 
 
@@ -129,6 +131,9 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
 
     it = cfg.iteration.index
     policy = record_policy(cfg)
+    for exp in cfg.evaluate.experiments:  # a fault after a cell's flight ends fails before any flight
+        c = cell_config(cfg, exp, cfg.evaluate.spawns[0])
+        check_fault_time(c.faults, c.leader, c.experiment.tail_s, exp)
     for exp, spawn in [(e, s) for e in cfg.evaluate.experiments for s in cfg.evaluate.spawns][:1]:
         first = cell_config(cfg, exp, spawn)
         for name in cfg.evaluate.controllers:  # a missing or mismatched model fails before any flight

@@ -56,7 +56,8 @@ def summarize(log: FlightLog, dt: float, seed: int) -> dict:
     per_flight = [
         {k: (float(v[e]) if np.issubdtype(v.dtype, np.floating) else int(v[e])) for k, v in fm.items()}
         | {"seed": int(log.seeds[e]), "end_reason": str(log.end_reason[e]), "takeoff_s": float(log.takeoff_s[e]),
-           "rejected_setpoints": int(log.rejected[e])}
+           "rejected_setpoints": int(log.rejected[e]),
+           "failed_agent": int(log.failed_agent[e]) if log.failed_agent is not None else -1}
         for e in range(log.flights)
     ]
     return {

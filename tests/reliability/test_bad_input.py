@@ -154,6 +154,19 @@ CASES = [
     ("unknown expert (key)", ["zigzag", "flocking.expert=nope"], "flocking.expert='nope': must be one of", None),
     ("bad expert parameter", ["zigzag", "flocking=olfati_saber", "flocking.olfati_saber.d_m=0"],
      "flocking.olfati_saber.d_m=0.0: must be > 0", None),
+    ("unknown fault (group)", ["zigzag", "faults=nope"], "faults='nope': unknown faults option", None),
+    ("unknown fault (key)", ["zigzag", "faults.kind=crash"], "faults.kind='crash': must be one of", None),
+    ("fault time < 0", ["zigzag", "faults=hover", "faults.time_s=-1"], "faults.time_s=-1.0: must be a finite time", None),
+    ("fault time past the time limit", ["zigzag", "faults=hover", "experiment.max_duration_s=30"],
+     "faults.time_s=40.0: must be < experiment.max_duration_s=30.0", None),
+    ("fault time past the path", ["zigzag", "faults=hover", "faults.time_s=500"],
+     "faults.time_s=500.0: must be before the end of the zigzag flight", None),
+    ("fault time past one evaluated path", ["evaluate", "faults=hover", "faults.time_s=115"],
+     "faults.time_s=115.0: must be before the end of the square flight", None),
+    ("failed follower out of range", ["zigzag", "faults=hover", "faults.follower=7"],
+     "faults.follower=7: must be an agent id in 1..6", None),
+    ("failed follower is the leader", ["zigzag", "faults=hover", "faults.follower=0"],
+     "faults.follower=0: must be an agent id >= 1", None),
 ]
 
 
