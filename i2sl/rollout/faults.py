@@ -15,7 +15,7 @@ random streams are untouched, so up to ``time_s`` a faulted flight is the fault-
 
 Metrics with a fault (see :func:`i2sl.sim.metrics.step_metrics` ``excluded``): collisions
 still count every pair, the failed follower and the leader included; the failed follower is
-left out of ``d_max``, ``separated`` and ``union`` from the fault on (it is left behind by
+left out of ``d_max``, ``separated``, ``union`` and the leader distances from the fault on (it is left behind by
 design), so its distance from the swarm neither ends the flight nor counts as a separation.
 """
 

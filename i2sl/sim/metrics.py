@@ -179,9 +179,10 @@ def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separatio
     """All per-step metrics of E worlds.
 
     With ``excluded`` (a failed follower, :mod:`i2sl.rollout.faults`), separation is defined over
-    the other followers only: ``d_max``, ``separated`` and ``union`` leave the excluded followers
-    out (one left behind by design neither ends the flight nor counts as a separation), while
-    ``d_min`` and every collision count still include them (and the leader).
+    the other followers only: ``d_max``, ``separated``, ``union`` and the leader distances leave
+    the excluded followers out (one left behind by design neither ends the flight nor counts as
+    a separation, and the leader distances say whether the rest still follow), while ``d_min``
+    and every collision count still include them (and the leader).
 
     Args:
         pos: (E, N, 3) positions [m], agent 0 the leader.
@@ -216,8 +217,9 @@ def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separatio
         "follower_colliding_pairs": out["colliding_pairs"],
         "leader_contacts": contacts,
         "separated": out["separated"],
-        "leader_dist_mean": lead.mean(axis=-1),
-        "leader_dist_max": lead.max(axis=-1),
+        "leader_dist_mean": lead.mean(axis=-1) if excluded is None else
+        np.where(excluded, 0.0, lead).sum(axis=-1) / np.maximum((~excluded).sum(axis=-1), 1),
+        "leader_dist_max": lead.max(axis=-1) if excluded is None else np.where(excluded, -np.inf, lead).max(axis=-1),
         "order": _order(vel[:, 1:]),
         "union": out["union"],
         "excluded_contacts": ex_contacts,

@@ -165,3 +165,15 @@ def test_failed_follower_holds_in_executed_by() -> None:
     before = [r for r in seen if world.leader.head_start_s <= r.t < FAULT_S]
     assert after and all(r.executed_by[0, 0] == HOLD and r.executed_by[0, 1] != HOLD for r in after)
     assert before and all(r.executed_by[0, 0] != HOLD for r in before)
+
+
+def test_leader_distances_are_over_the_followers_still_flying() -> None:
+    from i2sl.sim.metrics import step_metrics
+
+    pos = np.zeros((1, 4, 3))
+    pos[0, 1:, 0] = [1.0, 3.0, 50.0]
+    excluded = np.array([[False, False, True]])
+    m = step_metrics(pos, np.zeros_like(pos), 0.5, 30.0, excluded=excluded)
+    assert m["leader_dist_mean"][0] == pytest.approx(2.0) and m["leader_dist_max"][0] == pytest.approx(3.0)
+    m = step_metrics(pos, np.zeros_like(pos), 0.5, 30.0)
+    assert m["leader_dist_mean"][0] == pytest.approx(18.0) and m["leader_dist_max"][0] == pytest.approx(50.0)
