@@ -57,6 +57,9 @@ def zigzag(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
         console.print(f"{cfg.experiment.name}: {m['flights']} flight(s), controller {m['controller']}: collisions "
                       f"{m['collisions']}, separations {m['separations']}, d_min {m['d_min']:.2f} m, d_max "
                       f"{m['d_max']:.2f} m, mean leader distance {m['mean_leader_distance_m']:.2f} m")
+        if "failed_collisions" in m:
+            console.print(f"failed follower (faults.{cfg.faults.kind} at {cfg.faults.time_s:g} s): collisions with it "
+                          f"{m['failed_collisions']}, closest approach {m['failed_d_min']:.2f} m")
         console.print(f"output: {final}")
 
     run_command("zigzag", overrides, body, show_cfg=show_cfg)

@@ -14,7 +14,9 @@ Per step (arrays (E,)):
 - ``union``: SwarmLab union, (F - components) / (F - 1) of the follower graph with links
   shorter than the separation distance; 1 is one connected swarm;
 - ``excluded_contacts``: agents (the leader included) closer than the collision distance to an
-  excluded follower (a failed one, see :func:`step_metrics`); 0 without one.
+  excluded follower (a failed one, see :func:`step_metrics`); 0 without one;
+- ``excluded_dist_min``: distance from that follower to the nearest other agent, the leader
+  included [m]; inf without one.
 
 Up to :data:`EXACT_MAX_FOLLOWERS` followers every pair is looked at (exact). Past that, or when
 the caller passes the followers' k nearest neighbours (the oracle's cut-off), nothing is O(F^2):
@@ -36,7 +38,7 @@ import numpy as np
 from i2sl.sim.neighbours import Neighbours, nearest
 
 STEP_METRICS = ("d_min", "d_max", "colliding_pairs", "follower_colliding_pairs", "leader_contacts", "separated", "leader_dist_mean",
-                "leader_dist_max", "order", "union", "excluded_contacts")
+                "leader_dist_max", "order", "union", "excluded_contacts", "excluded_dist_min")
 EXACT_MAX_FOLLOWERS = 64  # above this many followers, pair metrics use the k-nearest structure
 METRIC_NEIGHBOURS = 8  # k of that structure when the caller does not pass one
 DIAMETER_DIRECTIONS = 64  # directions (a half sphere) whose extreme agents estimate d_max
@@ -205,11 +207,14 @@ def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separatio
     lead = np.sqrt(np.einsum("efc,efc->ef", to_leader, to_leader))  # (E, F)
     contacts = (lead < collision_m).sum(axis=-1)  # (E,) followers on the leader
     ex_contacts = np.zeros(pos.shape[0], dtype=np.int64)
+    ex_dist = np.full(pos.shape[0], np.inf)
     if excluded is not None and excluded.any():  # agents on the (first) excluded follower of each world
         has = excluded.any(axis=-1)  # (E,)
         me = pos[np.arange(pos.shape[0]), excluded.argmax(axis=-1) + 1]  # (E, 3)
         d = np.sqrt(np.einsum("enc,enc->en", pos - me[:, None], pos - me[:, None]))  # (E, N), 0 at itself
         ex_contacts = np.where(has, (d < collision_m).sum(axis=-1) - 1, 0)
+        d[np.arange(pos.shape[0]), excluded.argmax(axis=-1) + 1] = np.inf  # not itself
+        ex_dist = np.where(has, d.min(axis=-1), np.inf)
     return {
         "d_min": out["d_min"],
         "d_max": out["d_max"],
@@ -223,6 +228,7 @@ def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separatio
         "order": _order(vel[:, 1:]),
         "union": out["union"],
         "excluded_contacts": ex_contacts,
+        "excluded_dist_min": ex_dist,
     }
 
 
@@ -239,7 +245,8 @@ def flight_metrics(step: dict[str, np.ndarray], alive: np.ndarray, dt: float) ->
         included), ``follower_collisions`` (the same over follower pairs only, the paper's count),
         ``leader_contact_steps`` (steps with a follower within the collision distance of the leader),
         ``separations`` (onsets of separation), ``failed_collisions`` (onsets of contact with a
-        failed follower, the leader included; 0 without a fault), ``d_min``, ``d_max`` (extremes over the flight),
+        failed follower, the leader included; 0 without a fault), ``failed_d_min`` (closest
+        approach of any agent to the failed follower [m], inf without a fault), ``d_min``, ``d_max`` (extremes over the flight),
         ``mean_leader_distance_m``, ``max_leader_distance_m``, ``mean_order``, ``min_union``,
         ``duration_s``.
     """
@@ -262,6 +269,8 @@ def flight_metrics(step: dict[str, np.ndarray], alive: np.ndarray, dt: float) ->
         "separations": onsets(step["separated"]),
         "failed_collisions": (onsets(step["excluded_contacts"]) if "excluded_contacts" in step
                               else np.zeros(a.shape[1], dtype=np.int64)),
+        "failed_d_min": (masked(step["excluded_dist_min"], np.inf).min(axis=0) if "excluded_dist_min" in step
+                         else np.full(a.shape[1], np.inf)),
         "d_min": masked(step["d_min"], np.inf).min(axis=0),
         "d_max": masked(step["d_max"], -np.inf).max(axis=0),
         "mean_leader_distance_m": masked(step["leader_dist_mean"], 0.0).sum(axis=0) / steps,

@@ -53,6 +53,9 @@ def flight_table(log: FlightLog, iteration: int = 0, episode_offset: int = 0) ->
 def summarize(log: FlightLog, dt: float, seed: int) -> dict:
     """metrics.json content: per flight plus worst/median over flights."""
     fm = flight_metrics(log.metrics, log.alive, dt)
+    faulted = log.failed_agent is not None
+    if not faulted:  # the failed-follower metrics mean nothing (and inf is no JSON) without a fault
+        fm = {k: v for k, v in fm.items() if not k.startswith("failed_")}
     per_flight = [
         {k: (float(v[e]) if np.issubdtype(v.dtype, np.floating) else int(v[e])) for k, v in fm.items()}
         | {"seed": int(log.seeds[e]), "end_reason": str(log.end_reason[e]), "takeoff_s": float(log.takeoff_s[e]),
@@ -75,6 +78,8 @@ def summarize(log: FlightLog, dt: float, seed: int) -> dict:
         "mean_leader_distance_m": float(fm["mean_leader_distance_m"].mean()),
         "max_leader_distance_m": float(fm["max_leader_distance_m"].max()),
         "duration_s": float(fm["duration_s"].max()),
+        **({"failed_collisions": int(fm["failed_collisions"].sum()), "failed_d_min": float(fm["failed_d_min"].min())}
+           if faulted else {}),
         "per_flight": per_flight,
     }
 
