@@ -178,3 +178,20 @@ def test_leader_distances_are_over_the_followers_still_flying() -> None:
     assert m["leader_dist_mean"][0] == pytest.approx(2.0) and m["leader_dist_max"][0] == pytest.approx(3.0)
     m = step_metrics(pos, np.zeros_like(pos), 0.5, 30.0)
     assert m["leader_dist_mean"][0] == pytest.approx(18.0) and m["leader_dist_max"][0] == pytest.approx(50.0)
+
+
+def test_collection_faults_a_share_of_episodes_and_nothing_else() -> None:
+    from i2sl.rollout.collect import collect_fault
+
+    rng = np.random.default_rng(3)
+    assert collect_fault(FaultsConfig(kind="hover"), 8, 6, rng) is None  # collect_share 0: untouched stream
+    assert collect_fault(FaultsConfig(kind="none", collect_share=1.0), 8, 6, rng) is None
+    assert rng.random() == np.random.default_rng(3).random()  # nothing was drawn
+    half = FaultsConfig(kind="hover", collect_share=0.5, time_s=20.0)
+    a = collect_fault(half, 400, 6, np.random.default_rng(1))
+    b = collect_fault(half, 400, 6, np.random.default_rng(1))
+    np.testing.assert_array_equal(a.agent, b.agent)  # deterministic per generator
+    share = (a.agent > 0).mean()
+    assert 0.4 < share < 0.6 and set(a.agent[a.agent > 0].tolist()) == set(range(1, 7)) and a.time_s == 20.0
+    every = collect_fault(FaultsConfig(kind="hover", collect_share=1.0, follower=2), 5, 6, np.random.default_rng(0))
+    np.testing.assert_array_equal(every.agent, [2] * 5)
