@@ -16,7 +16,7 @@ Per step (arrays (E,)):
 - ``excluded_contacts``: agents (the leader included) closer than the collision distance to an
   excluded follower (a failed one, see :func:`step_metrics`); 0 without one;
 - ``excluded_dist_min``: distance from that follower to the nearest other agent, the leader
-  included [m]; inf without one.
+  included [m]; NaN without one (a gap in a plot).
 
 Up to :data:`EXACT_MAX_FOLLOWERS` followers every pair is looked at (exact). Past that, or when
 the caller passes the followers' k nearest neighbours (the oracle's cut-off), nothing is O(F^2):
@@ -207,14 +207,14 @@ def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separatio
     lead = np.sqrt(np.einsum("efc,efc->ef", to_leader, to_leader))  # (E, F)
     contacts = (lead < collision_m).sum(axis=-1)  # (E,) followers on the leader
     ex_contacts = np.zeros(pos.shape[0], dtype=np.int64)
-    ex_dist = np.full(pos.shape[0], np.inf)
+    ex_dist = np.full(pos.shape[0], np.nan)
     if excluded is not None and excluded.any():  # agents on the (first) excluded follower of each world
         has = excluded.any(axis=-1)  # (E,)
         me = pos[np.arange(pos.shape[0]), excluded.argmax(axis=-1) + 1]  # (E, 3)
         d = np.sqrt(np.einsum("enc,enc->en", pos - me[:, None], pos - me[:, None]))  # (E, N), 0 at itself
         ex_contacts = np.where(has, (d < collision_m).sum(axis=-1) - 1, 0)
         d[np.arange(pos.shape[0]), excluded.argmax(axis=-1) + 1] = np.inf  # not itself
-        ex_dist = np.where(has, d.min(axis=-1), np.inf)
+        ex_dist = np.where(has, d.min(axis=-1), np.nan)
     return {
         "d_min": out["d_min"],
         "d_max": out["d_max"],
@@ -269,7 +269,8 @@ def flight_metrics(step: dict[str, np.ndarray], alive: np.ndarray, dt: float) ->
         "separations": onsets(step["separated"]),
         "failed_collisions": (onsets(step["excluded_contacts"]) if "excluded_contacts" in step
                               else np.zeros(a.shape[1], dtype=np.int64)),
-        "failed_d_min": (masked(step["excluded_dist_min"], np.inf).min(axis=0) if "excluded_dist_min" in step
+        "failed_d_min": (np.where(a & np.isfinite(step["excluded_dist_min"]), step["excluded_dist_min"], np.inf).min(axis=0)
+                         if "excluded_dist_min" in step
                          else np.full(a.shape[1], np.inf)),
         "d_min": masked(step["d_min"], np.inf).min(axis=0),
         "d_max": masked(step["d_max"], -np.inf).max(axis=0),

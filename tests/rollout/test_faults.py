@@ -105,7 +105,7 @@ def test_separation_excludes_the_failed_follower_collisions_do_not() -> None:
     pos[:, 2, 0] = 39.8  # a healthy follower flies into the failed one
     m = step_metrics(pos, vel, 0.5, 80.0, excluded=excluded)
     assert m["colliding_pairs"].tolist() == [1, 1] and m["excluded_contacts"].tolist() == [1, 0]
-    assert m["excluded_dist_min"][0] == pytest.approx(0.2) and np.isinf(m["excluded_dist_min"][1])
+    assert m["excluded_dist_min"][0] == pytest.approx(0.2) and np.isnan(m["excluded_dist_min"][1])
     # the k-nearest path (large swarms) follows the same rule
     from i2sl.sim.neighbours import nearest
 
