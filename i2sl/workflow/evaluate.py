@@ -75,6 +75,11 @@ def flight_rows(log: FlightLog, dt: float, **keys: object) -> pd.DataFrame:
     return df
 
 
+def faulted(df: pd.DataFrame) -> bool:
+    """Whether the rows were flown with a failed follower (faults.*)."""
+    return "failed_agent" in df and bool((df["failed_agent"] > 0).any())
+
+
 def summarize(df: pd.DataFrame) -> pd.DataFrame:
     """The iteration table: per controller and cell, flights with collision/separation and medians."""
     g = df.groupby(["controller", "experiment", "spawn"], sort=False)
@@ -83,7 +88,9 @@ def summarize(df: pd.DataFrame) -> pd.DataFrame:
                 follower_collision_flights=("follower_collisions", lambda s: int((s > 0).sum())),  # the paper's count
                 separation_flights=("separations", lambda s: int((s > 0).sum())),
                 median_d_min=("d_min", "median"), median_d_max=("d_max", "median"),
-                mean_leader_distance=("mean_leader_distance_m", "mean")).reset_index()
+                mean_leader_distance=("mean_leader_distance_m", "mean"),
+                **({"failed_collision_flights": ("failed_collisions", lambda s: int((s > 0).sum())),
+                    "min_failed_d_min": ("failed_d_min", "min")} if faulted(df) else {})).reset_index()
     oracle = out[out.controller == "oracle"].set_index(["experiment", "spawn"])
     rel_min, rel_max = [], []
     for _, r in out.iterrows():
@@ -106,13 +113,16 @@ def markdown_table(summary: pd.DataFrame) -> str:
     head = ("| controller | experiment | spawn | flights | with collision (leader incl.) | follower pairs only "
             "| with separation | median d_min [m] | median d_max [m] | mean leader dist [m] | d_min vs oracle "
             "| d_max vs oracle | bar |")
-    lines = [head, "|" + "---|" * 13]
+    fault = "failed_collision_flights" in summary  # faults.*: collisions with / closest approach to the failed one
+    head += " with collision with the failed follower | closest to it [m] |" if fault else ""
+    lines = [head, "|" + "---|" * (15 if fault else 13)]
     for _, r in summary.iterrows():
         lines.append(f"| {r.controller} | {r.experiment} | {r.spawn} | {r.flights} | {r.collision_flights} | "
                      f"{r.follower_collision_flights} | "
                      f"{r.separation_flights} | {r.median_d_min:.2f} | {r.median_d_max:.2f} | "
                      f"{r.mean_leader_distance:.2f} | {r.d_min_vs_oracle:+.0%} | {r.d_max_vs_oracle:+.0%} | "
-                     f"{'yes' if r.meets_bar else 'no'} |")
+                     f"{'yes' if r.meets_bar else 'no'} |"
+                     + (f" {r.failed_collision_flights} | {r.min_failed_d_min:.2f} |" if fault else ""))
     return "\n".join(lines) + "\n"
 
 
