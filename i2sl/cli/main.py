@@ -58,8 +58,9 @@ def zigzag(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
                       f"{m['collisions']}, separations {m['separations']}, d_min {m['d_min']:.2f} m, d_max "
                       f"{m['d_max']:.2f} m, mean leader distance {m['mean_leader_distance_m']:.2f} m")
         if "failed_collisions" in m:
+            closest = "no flight reached the fault" if m["failed_d_min"] is None else f"{m['failed_d_min']:.2f} m"
             console.print(f"failed follower (faults.{cfg.faults.kind} at {cfg.faults.time_s:g} s): collisions with it "
-                          f"{m['failed_collisions']}, closest approach {m['failed_d_min']:.2f} m")
+                          f"{m['failed_collisions']}, closest approach {closest}")
         console.print(f"output: {final}")
 
     run_command("zigzag", overrides, body, show_cfg=show_cfg)

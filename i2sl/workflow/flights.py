@@ -56,8 +56,12 @@ def summarize(log: FlightLog, dt: float, seed: int) -> dict:
     faulted = log.failed_agent is not None
     if not faulted:  # the failed-follower metrics mean nothing (and inf is no JSON) without a fault
         fm = {k: v for k, v in fm.items() if not k.startswith("failed_")}
+    closest = float(fm["failed_d_min"].min()) if faulted else np.inf
+    if faulted:  # a flight that ended before its fault has no closest approach: null in JSON
+        fm["failed_d_min"] = np.where(np.isfinite(fm["failed_d_min"]), fm["failed_d_min"], np.nan)
     per_flight = [
-        {k: (float(v[e]) if np.issubdtype(v.dtype, np.floating) else int(v[e])) for k, v in fm.items()}
+        {k: (None if k == "failed_d_min" and not np.isfinite(v[e]) else
+             float(v[e]) if np.issubdtype(v.dtype, np.floating) else int(v[e])) for k, v in fm.items()}
         | {"seed": int(log.seeds[e]), "end_reason": str(log.end_reason[e]), "takeoff_s": float(log.takeoff_s[e]),
            "rejected_setpoints": int(log.rejected[e]),
            "failed_agent": int(log.failed_agent[e]) if log.failed_agent is not None else -1}
@@ -78,7 +82,7 @@ def summarize(log: FlightLog, dt: float, seed: int) -> dict:
         "mean_leader_distance_m": float(fm["mean_leader_distance_m"].mean()),
         "max_leader_distance_m": float(fm["max_leader_distance_m"].max()),
         "duration_s": float(fm["duration_s"].max()),
-        **({"failed_collisions": int(fm["failed_collisions"].sum()), "failed_d_min": float(fm["failed_d_min"].min())}
+        **({"failed_collisions": int(fm["failed_collisions"].sum()), "failed_d_min": closest if np.isfinite(closest) else None}
            if faulted else {}),
         "per_flight": per_flight,
     }
