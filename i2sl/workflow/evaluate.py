@@ -19,6 +19,7 @@ import pandas as pd
 from i2sl.config.schema import I2SLConfig
 from i2sl.rollout.config import ExperimentConfig, LeaderConfig
 from i2sl.rollout.experiment import fly_experiment
+from i2sl.rollout.faults import check_fault_time
 from i2sl.rollout.log import FlightLog
 from i2sl.sim.metrics import flight_metrics
 from i2sl.workflow import evalcache
@@ -71,7 +72,13 @@ def flight_rows(log: FlightLog, dt: float, **keys: object) -> pd.DataFrame:
     df["end_reason"] = log.end_reason
     if log.rejected is not None:
         df["rejected_setpoints"] = log.rejected
+    df["failed_agent"] = log.failed_agent if log.failed_agent is not None else -1  # faults.*: -1 none
     return df
+
+
+def faulted(df: pd.DataFrame) -> bool:
+    """Whether the rows were flown with a failed follower (faults.*)."""
+    return "failed_agent" in df and bool((df["failed_agent"] > 0).any())
 
 
 def summarize(df: pd.DataFrame) -> pd.DataFrame:
@@ -82,7 +89,9 @@ def summarize(df: pd.DataFrame) -> pd.DataFrame:
                 follower_collision_flights=("follower_collisions", lambda s: int((s > 0).sum())),  # the paper's count
                 separation_flights=("separations", lambda s: int((s > 0).sum())),
                 median_d_min=("d_min", "median"), median_d_max=("d_max", "median"),
-                mean_leader_distance=("mean_leader_distance_m", "mean")).reset_index()
+                mean_leader_distance=("mean_leader_distance_m", "mean"),
+                **({"failed_collision_flights": ("failed_collisions", lambda s: int((s > 0).sum())),
+                    "min_failed_d_min": ("failed_d_min", "min")} if faulted(df) else {})).reset_index()
     oracle = out[out.controller == "oracle"].set_index(["experiment", "spawn"])
     rel_min, rel_max = [], []
     for _, r in out.iterrows():
@@ -105,13 +114,16 @@ def markdown_table(summary: pd.DataFrame) -> str:
     head = ("| controller | experiment | spawn | flights | with collision (leader incl.) | follower pairs only "
             "| with separation | median d_min [m] | median d_max [m] | mean leader dist [m] | d_min vs oracle "
             "| d_max vs oracle | bar |")
-    lines = [head, "|" + "---|" * 13]
+    fault = "failed_collision_flights" in summary  # faults.*: collisions with / closest approach to the failed one
+    head += " with collision with the failed follower | closest to it [m] |" if fault else ""
+    lines = [head, "|" + "---|" * (15 if fault else 13)]
     for _, r in summary.iterrows():
         lines.append(f"| {r.controller} | {r.experiment} | {r.spawn} | {r.flights} | {r.collision_flights} | "
                      f"{r.follower_collision_flights} | "
                      f"{r.separation_flights} | {r.median_d_min:.2f} | {r.median_d_max:.2f} | "
                      f"{r.mean_leader_distance:.2f} | {r.d_min_vs_oracle:+.0%} | {r.d_max_vs_oracle:+.0%} | "
-                     f"{'yes' if r.meets_bar else 'no'} |")
+                     f"{'yes' if r.meets_bar else 'no'} |"
+                     + (f" {r.failed_collision_flights} | {r.min_failed_d_min:.2f} |" if fault else ""))
     return "\n".join(lines) + "\n"
 
 
@@ -130,6 +142,9 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
 
     it = cfg.iteration.index
     policy = record_policy(cfg)
+    for exp in cfg.evaluate.experiments:  # a fault after a cell's flight ends fails before any flight
+        c = cell_config(cfg, exp, cfg.evaluate.spawns[0])
+        check_fault_time(c.faults, c.leader, c.experiment.tail_s, exp)
     for exp, spawn in [(e, s) for e in cfg.evaluate.experiments for s in cfg.evaluate.spawns][:1]:
         first = cell_config(cfg, exp, spawn)
         for name in cfg.evaluate.controllers:  # a missing or mismatched model fails before any flight
