@@ -14,7 +14,7 @@ N ?=
 # ITERATIONS, OVR, SCALE, N and RUN given on the command line reach the chain's make through MAKEFLAGS.
 CHAIN_MAKE = $(MAKE) --no-print-directory -f workflows/iterations.mk I2SL=$(I2SL)
 
-.PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph
+.PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph generalize
 
 # Two jobs by default: evaluation i flies beside iteration i+1's collection and training (2 cores).
 JOBS ?= 2
@@ -54,6 +54,14 @@ zigzag: $(STAMP)
 
 clean:
 	rm -rf runs datasets models reports
+
+# The generalisation table (conf/generalize/default.yaml: F = 3..20, line and random spawns) of the
+# chain's last iteration, learned vs its expert on the same seeds: runs/generalize/generalize.md.
+GEN_OUT ?= runs/generalize
+generalize: $(STAMP)
+	rm -rf $(GEN_OUT)
+	$(I2SL) generalize iteration=$(ITERATIONS) paths.models=runs/chain/models paths.datasets=runs/chain/datasets \
+		scale=$(SCALE) $(OVR) out=$(GEN_OUT)
 
 iteration: $(STAMP)
 	$(CHAIN_MAKE) iteration

@@ -14,4 +14,5 @@ defaults:
   - trainer: default
   - scale: small
   - recipe: default
+  - generalize: default
   - _self_

@@ -261,6 +261,27 @@ def distill(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
 
 
 @app.command(epilog=config_help())
+def generalize(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
+    """Fly the learned controller and its expert on the same seeds in every generalize cell (F, spawn, ...)."""
+    from i2sl.workflow.artifacts import atomic_dir
+    from i2sl.workflow.generalize import run_generalize
+
+    def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
+        final = out_dir(cfg, run)
+        total = len(cfg.generalize.selected()) * len(cfg.generalize.controllers)
+        with atomic_dir(final) as tmp, progress_bar(f"generalize iteration {cfg.iteration.index}", total) as bar:
+            task = bar.add_task("cells", total=total)
+            r = run_generalize(cfg, list(overrides or []), config_yaml, tmp, on_progress=lambda _: bar.advance(task))
+        run.add_output("generalize", final)
+        run.set("cells", r["cells"])
+        console.print((final / "generalize.md").read_text(), markup=False, highlight=False)
+        console.print(f"output: {final}")
+        return r
+
+    run_command("generalize", overrides, body, show_cfg=show_cfg)
+
+
+@app.command(epilog=config_help())
 def report(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
     """Compare iterations 1..n with the oracle and the baseline: report.md + figures."""
     from i2sl.workflow.artifacts import atomic_dir

@@ -73,6 +73,28 @@ class EvaluateConfig:
 
 
 @dataclass(kw_only=True)
+class GeneralizeConfig:
+    """The generalisation table (i2sl generalize): named cells, each a list of Hydra overrides."""
+
+    flights: int = 10  # seeded flights per cell and controller (every controller flies the same seeds)
+    controllers: list[str] = field(default_factory=lambda: ["learned", "oracle"])  # compared; the table is relative to oracle
+    cells: dict[str, list[str]] = field(default_factory=dict)  # cell name -> overrides, e.g. F10-line: [swarm.followers=10, swarm.spawn=line]
+    only: list[str] = field(default_factory=list)  # fly only these cells (names in cells; empty: all)
+
+    def __post_init__(self) -> None:
+        check(self.flights >= 1, "generalize.flights", self.flights, "must be >= 1")
+        check(len(self.controllers) >= 1, "generalize.controllers", self.controllers, "must name a controller")
+        for c in self.controllers:
+            check(c in CONTROLLERS, "generalize.controllers", c, f"must be among {CONTROLLERS}")
+        for name in self.only:
+            check(name in self.cells, "generalize.only", name, f"must be among the cells {sorted(self.cells)}")
+
+    def selected(self) -> dict[str, list[str]]:
+        """The cells to fly, in their order in the config."""
+        return {k: list(v) for k, v in self.cells.items() if not self.only or k in self.only}
+
+
+@dataclass(kw_only=True)
 class ReportConfig:
     """The iteration report (i2sl report)."""
 
@@ -120,6 +142,7 @@ class I2SLConfig:
     trainer: TrainerConfig = field(default_factory=TrainerConfig)
     il4mrc: IL4MRCConfig = field(default_factory=IL4MRCConfig)
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
+    generalize: GeneralizeConfig = field(default_factory=GeneralizeConfig)
     paths: PathsConfig = field(default_factory=PathsConfig)
     report: ReportConfig = field(default_factory=ReportConfig)
     distill: DistillConfig = field(default_factory=DistillConfig)

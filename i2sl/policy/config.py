@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from i2sl.errors import check
 
 ARCHITECTURES = ("paper", "set")
+POOLINGS = ("mean", "sum", "mean+sum")  # model.pooling of the set architecture
 ACTIVATIONS = ("sigmoid", "relu", "tanh", "silu")
 ANGLE_ENCODINGS = ("raw", "sincos")
 SCHEDULES = ("constant", "cosine")
@@ -25,9 +26,13 @@ class ModelConfig:
     activation: str = "sigmoid"  # hidden activation (paper: sigmoid)
     dropout: float = 0.5  # dropout over the concatenated input (paper: 0.5)
     angle_encoding: str = "raw"  # "raw" angles (paper) or "sincos"
+    pooling: str = "mean"  # set: pool the per-neighbour outputs by "mean", "sum", or "mean+sum" (3 of each, added)
 
     def __post_init__(self) -> None:
         check(self.name in ARCHITECTURES, "model.name", self.name, f"must be one of {ARCHITECTURES}")
+        check(self.pooling in POOLINGS, "model.pooling", self.pooling, f"must be one of {POOLINGS}")
+        check(self.name == "set" or self.pooling == "mean", "model.pooling", self.pooling,
+              "applies to model=set only (model=paper concatenates its neighbours)")
         check(self.history >= 1, "model.history", self.history, "must be >= 1")
         check(self.hidden >= 1, "model.hidden", self.hidden, "must be >= 1")
         check(self.layers >= 1, "model.layers", self.layers, "must be >= 1")

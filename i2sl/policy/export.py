@@ -8,6 +8,7 @@ import numpy as np
 from torch import nn
 
 from i2sl.control.controller_file import save_controller
+from i2sl.errors import UserError
 from i2sl.policy.config import ModelConfig
 from i2sl.policy.models import I2SLNet
 
@@ -28,6 +29,9 @@ def net_arrays(net: I2SLNet) -> dict[str, np.ndarray]:
 
 def export_net(path: str | Path, net: I2SLNet, model_cfg: ModelConfig, *, vmax_ms: float, source: dict) -> Path:
     """Write ``net`` as a controller file at ``path`` (atomic); ``source`` says where it came from."""
+    if model_cfg.pooling != "mean":  # the torch-free controller (i2sl.control.onboard) pools by the mean only
+        raise UserError(f"model.pooling={model_cfg.pooling}: the onboard controller file supports "
+                        "model.pooling=mean only")
     meta = {"model": dict(model_cfg.__dict__), "layout": net.layout.to_dict(), "vmax_ms": float(vmax_ms),
             "source": source}
     return save_controller(path, net_arrays(net), meta)

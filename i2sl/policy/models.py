@@ -31,19 +31,24 @@ class I2SLNet(nn.Module):
 
     Shapes: ``leader`` (B, H, 4) raw readings of the leader; ``neighbours`` (B, K, H, 4) raw readings
     of the K other followers (ascending id). ``paper`` needs K = F - 1 of the training swarm;
-    ``set`` works for any K (shared per-neighbour network, mean over received neighbours).
+    ``set`` works for any K: one per-neighbour network shared by all, its outputs pooled over
+    the received neighbours by ``model.pooling``: ``mean`` (as eq. 2-3 divide by |N_i|), ``sum``
+    (repulsion that does not fade with |N_i|, as ``reynolds_safe``), or ``mean+sum`` (the net
+    gives 6 values per neighbour, the mean of the first 3 plus the sum of the last 3).
     """
 
     def __init__(self, cfg: ModelConfig, layout: FeatureLayout) -> None:
         super().__init__()
         self.kind = cfg.name
+        self.pooling = cfg.pooling
         self.layout = layout
         c, h, k = layout.channels, layout.history, layout.followers - 1
         self.register_buffer("mean", torch.zeros(c))
         self.register_buffer("std", torch.ones(c))
         drop = cfg.dropout if cfg.name == "paper" else 0.0
         self.f1 = mlp(h * c, cfg, dropout=drop)
-        self.f2 = mlp(h * c * k, cfg, dropout=drop) if cfg.name == "paper" else mlp(h * c, cfg, dropout=drop)
+        per = 6 if cfg.pooling == "mean+sum" else 3
+        self.f2 = mlp(h * c * k, cfg, dropout=drop) if cfg.name == "paper" else mlp(h * c, cfg, per, dropout=drop)
 
     def set_normalisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
         """Per-channel statistics of the encoded training inputs."""
@@ -60,6 +65,17 @@ class I2SLNet(nn.Module):
         newest = neighbours[:, :, -1]
         return (newest[..., VALID] > 0.5) & torch.isfinite(newest).all(-1)
 
+    def pool(self, per: torch.Tensor, got: torch.Tensor, dim: int) -> torch.Tensor:
+        """Pool per-neighbour outputs ``per`` (..., 3 or 6) over axis ``dim`` of ``got`` (bool, received)."""
+        g = got.to(per.dtype)
+        s = per * g[..., None]
+        if self.pooling == "sum":
+            return s.sum(dim=dim)
+        mean = s.sum(dim=dim) / g.sum(dim=dim).clamp(min=1)[..., None]  # over received neighbours
+        if self.pooling == "mean":
+            return mean
+        return mean[..., :3] + s[..., 3:].sum(dim=dim)
+
     def heads(self, leader: torch.Tensor, neighbours: torch.Tensor, got: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """F1 and F2 on standardised inputs: leader (B, H, C), neighbours (B, K, H, C), got (B, K)."""
         b = leader.shape[0]
@@ -67,9 +83,8 @@ class I2SLNet(nn.Module):
         if self.kind == "paper":
             rey = self.f2(neighbours.transpose(1, 2).reshape(b, -1))  # concatenation, time-major (H, K, C)
         else:
-            per = self.f2(neighbours.reshape(b, neighbours.shape[1], -1))  # (B, K, 3) one shared net per neighbour
-            w = got.to(per.dtype) / got.sum(dim=1, keepdim=True).clamp(min=1).to(per.dtype)
-            rey = (per * w[..., None]).sum(dim=1)  # mean over received neighbours (as eq. 2-3 divide by |N_i|)
+            per = self.f2(neighbours.reshape(b, neighbours.shape[1], -1))  # (B, K, 3|6) one shared net per neighbour
+            rey = self.pool(per, got, dim=1)
         return mig, rey
 
     def heads_kmajor(self, leader: torch.Tensor, neighbours_k: torch.Tensor,
@@ -84,9 +99,8 @@ class I2SLNet(nn.Module):
             return self.heads(leader, neighbours_k.transpose(0, 1), got_k.transpose(0, 1))
         mig = self.f1(leader.reshape(b, -1))
         k = neighbours_k.shape[0]
-        per = self.f2(neighbours_k.reshape(k * b, -1)).reshape(k, b, -1)  # (K, B, 3)
-        w = got_k.to(per.dtype) / got_k.sum(dim=0, keepdim=True).clamp(min=1).to(per.dtype)  # (K, B)
-        return mig, (per * w[..., None]).sum(dim=0)
+        per = self.f2(neighbours_k.reshape(k * b, -1)).reshape(k, b, -1)  # (K, B, 3|6)
+        return mig, self.pool(per, got_k, dim=0)
 
     def forward(self, leader: torch.Tensor, neighbours: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(migration (B, 3), reynolds (B, 3)) velocities [m/s] from raw readings."""
