@@ -27,7 +27,8 @@ from i2sl.errors import ConfigError, check
 CONF_DIR = Path(os.environ.get("I2SL_CONF", Path(__file__).resolve().parents[2] / "conf"))
 # the only keys where inf means something ("no neighbourhood limit"); NaN is never accepted
 INFINITE_OK = frozenset({"flocking.r_max_m"})
-GROUPS = ("sim", "swarm", "sensor", "flocking", "leader", "experiment", "iteration", "beta", "model", "trainer")
+GROUPS = ("sim", "swarm", "sensor", "flocking", "leader", "experiment", "iteration", "beta", "model", "trainer",
+          "generalize")
 
 
 def _group_options(group: str) -> list[str]:

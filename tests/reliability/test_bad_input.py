@@ -156,6 +156,7 @@ CASES = [
      "flocking.olfati_saber.d_m=0.0: must be > 0", None),
     ("paper model at another size (generalize)", ["generalize", "generalize.only=[F10-line]"],
      "trained for 6 followers cannot fly swarm.followers=10", model("paper", 6)),
+    ("unknown generalize table", ["generalize", "generalize=nope"], "generalize='nope': unknown generalize option", None),
     ("unknown generalize cell", ["generalize", "generalize.only=[nope]"], "generalize.only='nope': must be among", None),
     ("unknown pooling", ["zigzag", "model.pooling=max"], "model.pooling='max': must be one of", None),
 ]
