@@ -122,9 +122,21 @@ class CollectConfig:
     chunk_steps: int = 100  # control steps gathered before a chunk of rows is written to parquet
     shards: int = 1  # independent seed shards (parquet parts) of one collection
     jobs: int = 1  # local parallel shard processes (joblib)
+    followers: list[int] = field(default_factory=list)  # mixed sizes: shard s flies followers[s % len] followers (empty: swarm.followers)
 
     def __post_init__(self) -> None:
         check(self.rrd_episodes >= 0, "collect.rrd_episodes", self.rrd_episodes, "must be >= 0")
         check(self.chunk_steps >= 1, "collect.chunk_steps", self.chunk_steps, "must be >= 1")
         check(self.shards >= 1, "collect.shards", self.shards, "must be >= 1")
         check(self.jobs >= 1, "collect.jobs", self.jobs, "must be >= 1")
+        for f in self.followers:
+            check(f >= 2, "collect.followers", f, "every swarm size must be >= 2")
+
+    def sizes(self, default: int) -> list[int]:
+        """The swarm size of each shard's cycle: ``followers``, or ``[default]`` when it is empty."""
+        return list(self.followers) or [default]
+
+    def shard_followers(self, shard: int, default: int) -> int:
+        """The swarm size shard ``shard`` flies (a batched world has one size)."""
+        sizes = self.sizes(default)
+        return sizes[shard % len(sizes)]

@@ -39,6 +39,13 @@ def check_collect_inputs(cfg: I2SLConfig) -> None:
     if cfg.collect.shards > cfg.iteration.episodes:
         raise ConfigError(f"collect.shards={cfg.collect.shards}: must be <= iteration.episodes="
                           f"{cfg.iteration.episodes} (every shard flies at least one episode)")
+    sizes = cfg.collect.followers
+    if sizes and cfg.model.name != "set":
+        raise ConfigError(f"collect.followers={sizes}: mixed swarm sizes need model=set "
+                          f"(model={cfg.model.name} has a fixed input size)")
+    if sizes and cfg.collect.shards < len(sizes):
+        raise ConfigError(f"collect.shards={cfg.collect.shards}: must be >= {len(sizes)}, one shard per size in "
+                          f"collect.followers={sizes} (a batched world flies one swarm size)")
     if it == 1 and cfg.beta.beta(it) < 1.0:
         raise ConfigError(f"beta.value={cfg.beta.value}: iteration 1 has no learner to mix with, "
                           "so its beta must be 1 (use beta=exponential or beta=linear)")
@@ -117,10 +124,12 @@ def _fly_missing(cfg: I2SLConfig, st: StagedVersion, tools: ShardTools | None, r
 def _summary(cfg: I2SLConfig, st: StagedVersion) -> dict:
     counts = [sum(d["executed"][k] for d in st.done.values()) for k in range(len(EXECUTED))]
     total = sum(counts)
-    f = cfg.swarm.followers
+    # follower-steps / followers = swarm-steps, per shard (a mixed collection flies several sizes)
+    swarm_steps = sum(sum(d["executed"]) / cfg.collect.shard_followers(shard, cfg.swarm.followers)
+                      for shard, d in st.done.items())
     return {"dataset": cfg.collect.dataset, "version": st.version, "path": str(st.version_path),
             "content_hash": st.content_hash, "seed": cfg.seed,
             "iteration": cfg.iteration.index, "beta": cfg.beta.beta(cfg.iteration.index), "mode": cfg.beta.mode,
             "episodes": cfg.iteration.episodes, "samples": total, "shards": cfg.collect.shards,
-            "resumed_shards": st.resumed, "flight_hours": total / f / cfg.sim.control_hz / 3600.0,
+            "resumed_shards": st.resumed, "flight_hours": swarm_steps / cfg.sim.control_hz / 3600.0,
             "executed_share": {k: (c / total if total else 0.0) for k, c in zip(EXECUTED, counts, strict=True)}}

@@ -135,9 +135,14 @@ def collect_shard(cfg: I2SLConfig, shard: int, staging: Path, key: str, *, tools
     Returns:
         the shard's done marker (``_done.json``: episodes, executed counts, part files).
     """
+    width = max(cfg.collect.sizes(cfg.swarm.followers))  # neighbor_obs holds width - 1 readings
+    f = cfg.collect.shard_followers(shard, cfg.swarm.followers)
+    if f != cfg.swarm.followers:  # mixed sizes (collect.followers): this shard's own world and learner
+        cfg = dataclasses.replace(cfg, swarm=dataclasses.replace(cfg.swarm, followers=f))
+        tools = None
     with Staging(staging, key, cfg.collect.shards).write_shard(shard) as out:
         tools = tools or ShardTools.build(cfg)
-        it, f = cfg.iteration.index, cfg.swarm.followers
+        it = cfg.iteration.index
         beta = cfg.beta.beta(it)
         first, last = shard_ranges(cfg.iteration.episodes, cfg.collect.shards)[shard]
         per_batch = max(1, min(cfg.iteration.worlds, last - first))
@@ -149,7 +154,9 @@ def collect_shard(cfg: I2SLConfig, shard: int, staging: Path, key: str, *, tools
         def write(chunk: Chunk) -> None:
             s = chunk.samples
             counts[:] += np.bincount(s["executed_by"], minlength=4)[:4]
-            out.write(SAMPLES, samples_batch(f, iteration=it, **s, beta=beta))
+            if width > f:  # a smaller swarm of a mixed collection: the missing neighbours are lost readings
+                s = dict(s, neighbor_obs=pad_neighbours(s["neighbor_obs"], width - 1, cfg.sensor.sensitivity_dbm))
+            out.write(SAMPLES, samples_batch(width, iteration=it, **s, beta=beta))
             fl = chunk.flight
             out.write(FLIGHT, flight_batch(iteration=it, episode=fl["episode"], step=fl["step"], t=fl["t"], agent=fl["agent"],
                                            pos=fl["pos"], vel=fl["vel"], cmd=fl["cmd"], controller=controller))
@@ -172,6 +179,18 @@ def collect_shard(cfg: I2SLConfig, shard: int, staging: Path, key: str, *, tools
         out.record(episodes=[first, last], executed=counts.tolist())
     assert out.done is not None
     return out.done
+
+
+def pad_neighbours(obs: np.ndarray, k: int, floor_dbm: float) -> np.ndarray:
+    """(R, k*4) readings: ``obs`` (R, K*4), K <= k, followed by k - K lost readings [floor_dbm, 0, 0, 0].
+
+    A lost reading (valid = 0) is what the set model masks out of its pooling, so a padded row
+    means exactly the K received neighbours of its own swarm.
+    """
+    rows = obs.shape[0]
+    pad = np.zeros((rows, k - obs.shape[1] // 4, 4), dtype=obs.dtype)
+    pad[..., 0] = floor_dbm
+    return np.concatenate([obs.reshape(rows, -1, 4), pad], axis=1).reshape(rows, k * 4)
 
 
 _WATCHED: list[int] = []  # the parent pid a worker process already watches
