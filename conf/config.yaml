@@ -15,4 +15,5 @@ defaults:
   - scale: small
   - recipe: default
   - faults: none
+  - generalize: default
   - _self_

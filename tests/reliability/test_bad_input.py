@@ -167,6 +167,11 @@ CASES = [
      "faults.follower=7: must be an agent id in 1..6", None),
     ("failed follower is the leader", ["zigzag", "faults=hover", "faults.follower=0"],
      "faults.follower=0: must be an agent id >= 1", None),
+    ("paper model at another size (generalize)", ["generalize", "generalize.only=[F10-line]"],
+     "trained for 6 followers cannot fly swarm.followers=10", model("paper", 6)),
+    ("unknown generalize table", ["generalize", "generalize=nope"], "generalize='nope': unknown generalize option", None),
+    ("unknown generalize cell", ["generalize", "generalize.only=[nope]"], "generalize.only='nope': must be among", None),
+    ("unknown pooling", ["zigzag", "model.pooling=max"], "model.pooling='max': must be one of", None),
 ]
 
 
