@@ -14,7 +14,7 @@ N ?=
 # ITERATIONS, OVR, SCALE, N and RUN given on the command line reach the chain's make through MAKEFLAGS.
 CHAIN_MAKE = $(MAKE) --no-print-directory -f workflows/iterations.mk I2SL=$(I2SL)
 
-.PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph
+.PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph large
 
 # Two jobs by default: evaluation i flies beside iteration i+1's collection and training (2 cores).
 JOBS ?= 2
@@ -66,3 +66,9 @@ chain-clean:
 
 graph:
 	@$(CHAIN_MAKE) graph
+
+# The large-swarm table (README "Large swarms"): F = 100 and 1,000, learned (k = 8 strongest readings)
+# against its expert on the k-nearest cut-off, with the default chain's iteration-3 model.
+LARGE ?=
+large: $(STAMP)
+	OMP_NUM_THREADS=1 $(BIN)/python bench/large_swarms.py $(LARGE) paths.models=runs/chain/models

@@ -334,12 +334,17 @@ class OnboardController(ReadingsController):
         if self.net.kind != "set":
             lead = np.ascontiguousarray(window.leader(), dtype=np.float32).reshape(e * f, h, c)
             nb = np.moveaxis(window.neighbours(), 2, 3)  # (E, F, F-1, H, 4), other followers ascending
-            nb = np.ascontiguousarray(nb, dtype=np.float32).reshape(e * f, f - 1, h, c)
+            nb = np.ascontiguousarray(nb, dtype=np.float32).reshape(e * f, nb.shape[2], h, c)
             return self.net.decide(lead, nb, self.vmax).reshape(e, f, 3).astype(np.float64)
         # set model: the window's agent axis is the slot axis as it comes (no gather); each
         # follower's own slot is masked out of the neighbour mean (it is never its own neighbour)
         r = np.ascontiguousarray(window.readings, dtype=np.float32).reshape(e * f, h, -1, c)  # (B, H, N, 4)
         per = max(1, self.chunk // f) * f  # rows per chunk: whole worlds
+        if window.ids is not None:  # the k strongest: slot 0 the leader, then k neighbours (no own slot)
+            out = np.empty((e * f, 3))
+            for a in range(0, e * f, per):
+                out[a:a + per] = self.net._set_commands(r[a:a + per].transpose(3, 1, 2, 0), self.vmax).T
+            return out.reshape(e, f, 3)
         if (f, per) not in self._keep:
             own = np.arange(per) % f + 1  # (B,) agent id of each row's follower
             self._keep[(f, per)] = (np.arange(1, f + 1)[:, None] != own[None, :]).astype(np.float32)  # (F, B)

@@ -23,9 +23,15 @@ class ReadingWindow:
         readings: (E, F, H, N, 4) float32; [e, i, h, j] is follower i's reading of agent j,
             h = H-1 the newest. j = 0 is the leader; j = i + 1 (the follower itself) is invalid.
             Before H steps have passed the oldest reading is repeated (edge padding).
+            With ``ids`` the last axis but one holds 1 + k slots instead of N agents: slot 0 the
+            leader, slots 1..k the k strongest other followers of the newest step
+            (:func:`strongest`), each slot that agent's own history.
+        ids: None (agent-indexed), or (E, F, 1 + k) int64 agent id of each slot (-1: empty slot,
+            all its readings lost).
     """
 
     readings: np.ndarray
+    ids: np.ndarray | None = None
 
     @property
     def followers(self) -> int:
@@ -37,7 +43,12 @@ class ReadingWindow:
         return self.readings[:, :, :, 0, :]
 
     def neighbours(self) -> np.ndarray:
-        """(E, F, H, F-1, 4) each follower's readings of the other followers, ascending id."""
+        """(E, F, H, K, 4) each follower's readings of the other followers.
+
+        Agent-indexed: K = F - 1, ascending id. Selected (``ids``): the k slots, strongest first.
+        """
+        if self.ids is not None:
+            return self.readings[:, :, :, 1:, :]
         f = self.followers
         idx = neighbour_index(f)  # (F, F-1) agent ids
         e, _, h, _, c = self.readings.shape
@@ -51,3 +62,40 @@ def neighbour_index(followers: int) -> np.ndarray:
     full = np.broadcast_to(ids, (followers, followers))
     keep = ~np.eye(followers, dtype=bool)
     return full[keep].reshape(followers, followers - 1)
+
+
+def strongest(readings: np.ndarray, k: int, ids: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The k strongest valid readings of other followers, per follower: a receiver's limit.
+
+    Candidates are the valid readings of followers (the leader, read on its own, and a follower's
+    own entry are never candidates). They are ranked by RSS, strongest first; ties by azimuth, then
+    elevation (smallest first), i.e. by the reading itself and never by an agent's id or slot, so
+    permuting the agents permutes the selection and leaves the selected readings unchanged.
+
+    Args:
+        readings: (E, F, L, 4) one step's readings; slot l holds agent l (``ids`` None), or agent
+            ``ids[e, i, l]``.
+        k: readings kept per follower (>= 1).
+        ids: (E, F, L) int agent id of each slot, -1 for an empty slot; None when slot = agent id.
+
+    Returns:
+        slot (E, F, k) int64 index into L of each kept reading, strongest first (0 where none),
+        and ok (E, F, k) bool, False past the last valid candidate.
+    """
+    if k < 1:
+        raise ValueError(f"k={k}: must be >= 1")
+    e, f, n, _ = readings.shape
+    if ids is None:
+        ids = np.broadcast_to(np.arange(n), (e, f, n))
+    own = np.arange(1, f + 1)[None, :, None]
+    cand = (readings[..., VALID] > 0.5) & (ids > 0) & (ids != own) & np.isfinite(readings).all(axis=-1)
+    rss = np.where(cand, -readings[..., RSS].astype(np.float64), np.inf)  # ascending: strongest first
+    az = np.where(cand, readings[..., AZ], np.inf)
+    el = np.where(cand, readings[..., EL], np.inf)
+    order = np.lexsort((el, az, rss), axis=-1)[..., :k]  # (E, F, min(k, L))
+    ok = np.take_along_axis(cand, order, axis=-1)
+    if order.shape[-1] < k:  # fewer slots than k: pad with empty ones
+        pad = k - order.shape[-1]
+        order = np.concatenate([order, np.zeros((e, f, pad), dtype=order.dtype)], axis=-1)
+        ok = np.concatenate([ok, np.zeros((e, f, pad), dtype=bool)], axis=-1)
+    return np.where(ok, order, 0).astype(np.int64), ok

@@ -29,8 +29,8 @@ class LearnedController(ReadingsController):
         if h != self.history:
             raise ValueError(f"reading window has {h} states, the model needs {self.history}")
         lead = torch.from_numpy(np.ascontiguousarray(window.leader(), dtype=np.float32)).reshape(e * f, h, c)
-        nb = np.moveaxis(window.neighbours(), 2, 3)  # (E, F, F-1, H, 4), other followers ascending
-        nb = torch.from_numpy(np.ascontiguousarray(nb, dtype=np.float32)).reshape(e * f, f - 1, h, c)
+        nb = np.moveaxis(window.neighbours(), 2, 3)  # (E, F, K, H, 4): the other followers, or the k strongest
+        nb = torch.from_numpy(np.ascontiguousarray(nb, dtype=np.float32)).reshape(e * f, nb.shape[2], h, c)
         mig, rey = self.net(lead, nb)
         a = torch.nan_to_num(mig + rey, nan=0.0, posinf=0.0, neginf=0.0)
         norm = a.norm(dim=-1, keepdim=True)
@@ -51,6 +51,9 @@ def load_learned_controller(cfg, iteration: int, followers: int) -> LearnedContr
     if model_cfg.name == "paper" and trained != followers:
         raise UserError(f"{path}: a model=paper network trained for {trained} followers cannot fly "
                         f"swarm.followers={followers} (its input size is fixed; model=set generalises)")
+    if model_cfg.name == "paper" and cfg.sensor.k_strongest:
+        raise UserError(f"sensor.k_strongest={cfg.sensor.k_strongest}: a model=paper network ({path}) reads every "
+                        "follower in id order; the k strongest neighbours need model=set")
     if net.layout.floor_dbm != cfg.sensor.sensitivity_dbm:
         raise UserError(f"{path}: trained with sensor sensitivity {net.layout.floor_dbm} dBm, "
                         f"this run's sensor.sensitivity_dbm is {cfg.sensor.sensitivity_dbm}")

@@ -13,7 +13,7 @@ from i2sl.errors import UserError
 from i2sl.flocking.relative import FlockingCommand
 from i2sl.rollout.dagger import EXPERT, HOLD, LEARNER
 from i2sl.rollout.pilot import make_pilot, pilot_command
-from i2sl.rollout.world import ReadingBuffer, World, take_off
+from i2sl.rollout.world import World, take_off
 from i2sl.sim.metrics import step_metrics
 
 # A follower policy maps what the world offers to (setpoints (E, F, 3) [m/s], who flew (E, F) codes),
@@ -121,14 +121,15 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
         on_step: sink called with each step's record.
         on_progress: called with the step index after each step.
     """
-    if world.neighbour_cap and _reads_readings(policy):
-        raise UserError(f"flocking.max_neighbours={world.flocking.max_neighbours}: a sensor-only controller needs "
-                        "every follower's readings of every agent; fly the oracle, or set flocking.max_neighbours=0")
+    if world.neighbour_cap and _reads_readings(policy) and not world.sensor.k_strongest:
+        raise UserError(f"sensor.k_strongest={world.sensor.k_strongest}: under flocking.max_neighbours="
+                        f"{world.flocking.max_neighbours} a sensor-only controller reads its k strongest neighbours; "
+                        "set sensor.k_strongest >= 1 (e.g. 8), fly the oracle, or set flocking.max_neighbours=0")
     state, takeoff_s = take_off(world, start, rng)
     e, n, _ = state.pos.shape
     pilot = make_pilot(world.leader, state.pos[:, 0, :], rng, followers=state.pos[:, 1:, :],
                        gap_m=world.swarm.path_clearance_m)
-    buffer = ReadingBuffer(history)
+    buffer = world.receiver(history)  # every reading, or the leader and the k strongest (sensor.k_strongest)
     dt = world.sim.control_dt
     release_k = int(round(world.leader.head_start_s / dt))
     max_k = int(round(max_duration_s / dt))
@@ -140,7 +141,7 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
     sensor_state = None  # per-link radio state of stateful profiles, threaded through the steps
     for k in range(max_k):
         readings, sensor_state = world.sense_step(state.pos, sensor_state, rng)  # (E, F, N, 4), fresh each step
-        window = buffer.push(readings)
+        window = buffer.push(readings, world.link_ids(state.pos) if world.sensor.k_strongest else None)
         pilot, lead_cmd = pilot_command(pilot, state.pos[:, 0, :])
         cmd = np.zeros((e, n, 3))
         cmd[:, 0] = lead_cmd

@@ -11,6 +11,7 @@ from i2sl.errors import UserError
 from i2sl.flocking.config import FlockingConfig
 from i2sl.physics.interface import Physics, PhysicsFactory, reduced_physics
 from i2sl.rollout.config import LeaderConfig
+from i2sl.rollout.receiver import StrongestReceiver
 from i2sl.sensors.channel import SensorState
 from i2sl.sensors.config import SensorConfig
 from i2sl.sensors.step import sense_step
@@ -62,22 +63,47 @@ class World:
         k = self.neighbour_cap
         return nearest(pos[:, 1:], k, self.flocking.r_max_m) if k else None
 
+    @property
+    def heard(self) -> int:
+        """Followers each receiver hears under the cut-off: ``flocking.max_neighbours``, or with
+        ``sensor.k_strongest`` the ``sensor.hear_nearest`` nearest (at least k), 0 without a cut-off."""
+        k = self.neighbour_cap
+        if not k or not self.sensor.k_strongest:
+            return k
+        return min(max(self.sensor.hear_nearest, self.sensor.k_strongest), self.swarm.followers - 1)
+
+    def link_ids(self, pos: np.ndarray) -> np.ndarray | None:
+        """(E, F, 1 + heard) agent id of each reading slot under the cut-off (-1: none), None without.
+
+        Slot 0 is the leader, slots 1.. the nearest followers within ``flocking.r_max_m``, nearest
+        first (the links :meth:`sense` reads; the search is shared through its cache).
+        """
+        k = self.heard
+        if not k:
+            return None
+        nb = nearest(pos[:, 1:], k, self.flocking.r_max_m)
+        e, f, _ = nb.index.shape
+        return np.concatenate([np.zeros((e, f, 1), dtype=np.int64), np.where(nb.valid, nb.index + 1, -1)], axis=2)
+
+    def receiver(self, history: int) -> ReadingBuffer | StrongestReceiver:
+        """The reading history a sensor-only controller sees: every reading, or the k strongest."""
+        if self.sensor.k_strongest:
+            return StrongestReceiver(history, self.sensor.k_strongest, self.sensor.sensitivity_dbm)
+        return ReadingBuffer(history)
+
     def sense(self, pos: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """Readings of positions (E, N, 3): (E, F, N, 4), or (E, F, 1 + k, 4) under the cut-off.
 
         Under the neighbour cut-off a follower receives only the leader (slot 0) and its k nearest
-        followers (slots 1..k, nearest first, those the oracle uses): the cost is O(N k), not
-        O(N^2). That layout is not the agent-indexed one of :class:`ReadingWindow`, so only
-        truth-based controllers (the oracle) fly such worlds.
+        followers (slots 1..k, nearest first; k = :attr:`heard`, the oracle's k unless
+        ``sensor.k_strongest`` asks for more): the cost is O(N k), not O(N^2). That layout is not
+        the agent-indexed one of :class:`ReadingWindow`; a sensor-only controller flies such a world
+        only through :meth:`receiver` with ``sensor.k_strongest`` (slot ids from :meth:`link_ids`).
         """
-        nb = self.neighbours(pos)
-        if nb is None:
+        ids = self.link_ids(pos)
+        if ids is None:
             return sense(self.sensor, self.radio, pos, rng)
-        e, f, _ = nb.index.shape
-        links = np.concatenate([np.zeros((e, f, 1), dtype=np.int64), nb.index + 1], axis=2)  # agent ids
-        lost = np.concatenate([np.zeros((e, f, 1), dtype=bool), ~nb.valid], axis=2)
-        return sense_links(self.sensor, self.radio, pos, links, lost, rng)
-
+        return sense_links(self.sensor, self.radio, pos, np.maximum(ids, 0), ids < 0, rng)
 
     def sense_step(self, pos: np.ndarray, state: SensorState | None,
                    rng: np.random.Generator) -> tuple[np.ndarray, SensorState | None]:
@@ -107,10 +133,11 @@ class ReadingBuffer:
         self._buf: np.ndarray | None = None  # (2H, E, F, N, 4)
         self._count = 0
 
-    def push(self, readings: np.ndarray) -> ReadingWindow:
+    def push(self, readings: np.ndarray, ids: np.ndarray | None = None) -> ReadingWindow:
         """Append readings (E, F, N, 4) and return the window (E, F, H, N, 4), oldest first.
 
-        The window is a view, valid until the next push.
+        The window is a view, valid until the next push. ``ids`` is ignored: the slots are kept as
+        they come (see :class:`~i2sl.rollout.receiver.StrongestReceiver` for the selecting one).
         """
         h = self.history
         if self._buf is None:

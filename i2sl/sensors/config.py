@@ -190,6 +190,8 @@ class SensorConfig:
     rate_hz: float = 0.0  # packets per second per link; 0: exactly one per control step
     uwb: UwbConfig = field(default_factory=UwbConfig)  # used by family=uwb
     csi: CsiConfig = field(default_factory=CsiConfig)  # used by family=csi
+    k_strongest: int = 0  # a sensor-only follower keeps the leader and its k strongest follower readings (RSS) per step (0: all)
+    hear_nearest: int = 32  # under flocking.max_neighbours with k_strongest: followers each receiver hears, nearest first
 
     def __post_init__(self) -> None:
         check(self.frequency_mhz > 0, "sensor.frequency_mhz", self.frequency_mhz, "must be > 0")
@@ -208,6 +210,8 @@ class SensorConfig:
         check(self.rician_k >= 0, "sensor.rician_k", self.rician_k, "must be >= 0 (linear K factor)")
         check(0 <= self.packet_loss <= 1, "sensor.packet_loss", self.packet_loss, "must be in [0, 1]")
         check(self.rate_hz >= 0, "sensor.rate_hz", self.rate_hz, "must be >= 0 (0: one packet per control step)")
+        check(self.k_strongest >= 0, "sensor.k_strongest", self.k_strongest, "must be >= 1 (0: every reading)")
+        check(self.hear_nearest >= 1, "sensor.hear_nearest", self.hear_nearest, "must be >= 1")
         for k, box in enumerate(self.obstacles):
             ok = len(box) == 6 and all(box[a] < box[a + 3] for a in range(3))
             check(ok, f"sensor.obstacles[{k}]", box, "must be [xmin, ymin, zmin, xmax, ymax, zmax] with min < max")

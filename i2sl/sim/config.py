@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from i2sl.errors import check
 
 VEHICLE_MODELS = ("px4", "first_order")
@@ -156,6 +158,7 @@ class SwarmConfig:
     line_spacing_m: float = 1.0  # spacing of the line spawn [m] (original code: 1 m)
     random_radius_m: float = 8.0  # random spawn: followers uniform in a disc of this radius around the leader [m]
     random_min_gap_m: float = 1.0  # random spawn: minimum distance between any two agents [m]
+    random_area_m2: float = 4.0  # random spawn: the disc grows past random_radius_m to give each follower this area [m^2] (0: fixed)
     path_clearance_m: float = 3.0  # random spawn and random pilot: no follower this close to the leader's first path [m] (2 m: a sensor-only follower was still hit)
     line_share: float = 0.0  # spawn="mixed": share of worlds that start from the line spawn
     grid_spacing_m: float = 2.5  # spawn="grid": followers on a square grid behind the leader, this far apart [m]
@@ -169,6 +172,7 @@ class SwarmConfig:
         check(self.path_clearance_m >= 0, "swarm.path_clearance_m", self.path_clearance_m, "must be >= 0")
         check(self.random_radius_m > self.random_min_gap_m, "swarm.random_radius_m", self.random_radius_m,
               "must be > swarm.random_min_gap_m")
+        check(self.random_area_m2 >= 0, "swarm.random_area_m2", self.random_area_m2, "must be >= 0 (0: fixed radius)")
         check(0.0 <= self.line_share <= 1.0, "swarm.line_share", self.line_share, "must be in [0, 1]")
         check(self.grid_spacing_m > 0, "swarm.grid_spacing_m", self.grid_spacing_m, "must be > 0")
 
@@ -176,3 +180,9 @@ class SwarmConfig:
     def agents(self) -> int:
         """Leader plus followers."""
         return self.followers + 1
+
+    @property
+    def spawn_radius_m(self) -> float:
+        """Radius of the random spawn's disc [m]: ``random_radius_m``, grown for big swarms so that
+        pi r^2 >= followers * ``random_area_m2`` (unchanged up to 50 followers at the defaults)."""
+        return max(self.random_radius_m, float(np.sqrt(self.followers * self.random_area_m2 / np.pi)))

@@ -60,7 +60,9 @@ def random_spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Gen
                  max_tries: int = 200, clear_path_m: np.ndarray | None = None) -> np.ndarray:
     """Leader at the origin, followers uniform in a disc around it, no two closer than the gap.
 
-    Rejection sampling per world, vectorised over worlds (resamples only the worlds that fail).
+    Rejection sampling per world, vectorised over worlds (resamples only the worlds that fail);
+    where whole draws fail, or the disc has grown for a big swarm (``swarm.spawn_radius_m``), the
+    followers are placed one at a time (:func:`_fill`).
     ``clear_path_m`` (K, 3) is the leader's path over its first seconds (vertices after its start):
     the head start, while the followers still hover, and the first seconds after their release,
     while they are still slower than the leader to react. No follower is placed within ``swarm.path_clearance_m``
@@ -72,7 +74,12 @@ def random_spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Gen
     n = swarm.agents
     pos = np.zeros((worlds, n, 3))
     todo = np.ones(worlds, dtype=bool)
-    for _ in range(max_tries):
+    radius = swarm.spawn_radius_m
+    grown = radius > swarm.random_radius_m
+    if grown:  # a big swarm: whole draws would never all fit, place the followers one at a time
+        pos[:] = _fill(worlds, swarm, radius, rng, max_tries, clear_path_m)
+        todo = np.isnan(pos[:, 1, 0])
+    for _ in range(0 if grown else max_tries):
         k = int(todo.sum())
         if k == 0:
             break
@@ -90,11 +97,50 @@ def random_spawn(worlds: int, swarm: SwarmConfig, z_m: float, rng: np.random.Gen
         idx = np.flatnonzero(todo)
         pos[idx[ok]] = cand[ok]
         todo[idx[ok]] = False
+    if todo.any() and not grown:  # the whole draws failed: place the followers one at a time instead
+        pos[todo] = _fill(int(todo.sum()), swarm, radius, rng, max_tries, clear_path_m)
+        todo &= np.isnan(pos[:, 1, 0])
     if todo.any():
         raise UserError(f"swarm.spawn=random: could not place {swarm.followers} followers {swarm.random_min_gap_m} m "
                         f"apart within swarm.random_radius_m={swarm.random_radius_m} (and "
-                        f"swarm.path_clearance_m={swarm.path_clearance_m} off the leader's path); enlarge the radius")
+                        f"swarm.path_clearance_m={swarm.path_clearance_m} off the leader's path); enlarge the radius "
+                        "(or swarm.random_area_m2)")
     pos[:, :, 2] = z_m
+    return pos
+
+
+def _fill(worlds: int, swarm: SwarmConfig, radius: float, rng: np.random.Generator, rounds: int,
+          clear_path_m: np.ndarray | None) -> np.ndarray:
+    """Followers uniform in a disc of ``radius`` around the leader, re-drawing only the misplaced.
+
+    Each round re-draws every follower that is closer than ``random_min_gap_m`` to an agent of a
+    lower index (the leader is agent 0) or within ``path_clearance_m`` of ``clear_path_m``; a
+    placed follower stays, so big swarms converge in a few rounds (random sequential addition).
+
+    Returns:
+        (W, N, 3) positions [m] with z = 0; NaN rows for worlds not placed within ``rounds``.
+    """
+    n = swarm.agents
+    pos = np.zeros((worlds, n, 3))
+    bad = np.ones((worlds, n), dtype=bool)
+    bad[:, 0] = False
+    lower = np.tril(np.ones((n, n), dtype=bool), k=-1)  # [i, j]: j < i
+    for _ in range(rounds):
+        w, i = np.nonzero(bad)
+        if w.size == 0:
+            break
+        r = radius * np.sqrt(rng.random(w.size))
+        phi = rng.random(w.size) * 2 * np.pi
+        pos[w, i, 0] = r * np.cos(phi)
+        pos[w, i, 1] = r * np.sin(phi)
+        for e in np.unique(w):  # one world at a time: (N, N) distances
+            xy = pos[e, :, :2]
+            d2 = np.square(xy[:, None, 0] - xy[None, :, 0]) + np.square(xy[:, None, 1] - xy[None, :, 1])
+            bad[e] = ((d2 < swarm.random_min_gap_m**2) & lower).any(axis=1)
+            if clear_path_m is not None:
+                far = path_distance(xy[1:], np.asarray(clear_path_m, float)[..., :2]) >= swarm.path_clearance_m
+                bad[e, 1:] |= ~far
+    pos[bad.any(axis=1)] = np.nan
     return pos
 
 

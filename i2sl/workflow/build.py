@@ -37,6 +37,10 @@ def make_controller(cfg: I2SLConfig, world: World, name: str | None = None,
     if name == "il4mrc":
         from i2sl.control.il4mrc import load_il4mrc_controller
 
+        if cfg.sensor.k_strongest:
+            raise UserError(f"sensor.k_strongest={cfg.sensor.k_strongest}: IL4MRC reads one transmitter per agent "
+                            "in id order; fly it with sensor.k_strongest=0")
+
         it = cfg.iteration.index if iteration is None else iteration
         return load_il4mrc_controller(cfg.paths.models, it, world.radio, followers=cfg.swarm.followers)
     if name in ("exported", "distilled"):  # the torch-free controller files (i2sl export / i2sl distill)

@@ -154,6 +154,16 @@ CASES = [
     ("unknown expert (key)", ["zigzag", "flocking.expert=nope"], "flocking.expert='nope': must be one of", None),
     ("bad expert parameter", ["zigzag", "flocking=olfati_saber", "flocking.olfati_saber.d_m=0"],
      "flocking.olfati_saber.d_m=0.0: must be > 0", None),
+    ("k strongest < 0", ["zigzag", "sensor.k_strongest=-1"], "sensor.k_strongest=-1: must be >= 1 (0: every reading)",
+     None),
+    ("k strongest < 1 under the cut-off", ["zigzag", "controller=learned", "iteration=1", "swarm.followers=12",
+                                            "flocking.max_neighbours=4", "experiment.max_duration_s=1"],
+     "sensor.k_strongest=0: under flocking.max_neighbours=4 a sensor-only controller reads its k strongest", model()),
+    ("hear_nearest < 1", ["zigzag", "sensor.hear_nearest=0"], "sensor.hear_nearest=0: must be >= 1", None),
+    ("k strongest with a paper network", ["zigzag", "controller=learned", "iteration=1", "sensor.k_strongest=3"],
+     "a model=paper network", model("paper", 6)),
+    ("k strongest with IL4MRC", ["zigzag", "controller=il4mrc", "iteration=1", "sensor.k_strongest=3"],
+     "sensor.k_strongest=3: IL4MRC reads one transmitter per agent", None),
 ]
 
 
