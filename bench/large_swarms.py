@@ -2,7 +2,8 @@
 reading its k strongest neighbours against its expert (the oracle on the k-nearest cut-off),
 on the same seeds. One command, markdown on stdout:
 
-    python bench/large_swarms.py [--flights 3] [--flights-big 1] [--duration-big 60] [override ...]
+    python bench/large_swarms.py [--flights 3] [--flights-big 1] [--duration-big 60]
+                                 [--controllers learned,oracle,inverted] [override ...]
 
 Every cell is the flights of `i2sl zigzag controller=<learned|oracle> iteration=3
 swarm.followers=<F> swarm.spawn=random flocking.max_neighbours=8 sensor.k_strongest=8
@@ -125,12 +126,14 @@ def main() -> None:
     ap.add_argument("--flights", type=int, default=3, help="flights per cell at F = 100")
     ap.add_argument("--flights-big", type=int, default=1, help="flights per cell at F = 1,000")
     ap.add_argument("--duration-big", type=float, default=60.0, help="flight limit at F = 1,000 [s] (0: the full path)")
+    ap.add_argument("--controllers", default="learned,oracle", help="comma separated (inverted: the baseline, "
+                    "also on the k strongest readings)")
     ap.add_argument("overrides", nargs="*")
     a = ap.parse_args()
     t0 = time.perf_counter()
     rows = []
     for f, n, dur in ((100, a.flights, None), (1000, a.flights_big, a.duration_big or None)):
-        for c in ("learned", "oracle"):
+        for c in a.controllers.split(","):
             rows.append(cell(f, c, n, dur, a.overrides))
     print("| F | controller | flights | flown [s] | with a collision (leader incl.) | follower pairs only | with leader "
           "contact | with a pair > 30 m | split (union < 1) | median d_min [m] | min d_min [m] | mean leader distance [m] "

@@ -215,3 +215,20 @@ def test_onboard_path_never_imports_torch(recorded, tmp_path) -> None:
             "print(bad)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_exported_matches_torch_on_k_strongest_windows(recorded, tmp_path) -> None:
+    """The slot windows of sensor.k_strongest (leader, then the k strongest): numpy = torch."""
+    from i2sl.rollout.receiver import StrongestReceiver
+
+    net, cfg = _net("set", recorded)
+    torch_ctrl = LearnedController(net, 2.0)
+    onboard = OnboardController(load_onboard_net(_export(tmp_path, net, cfg)), 2.0, chunk=64)
+    rx = StrongestReceiver(5, 2, -105.0)
+    worst = 0.0
+    for w in recorded[:20]:
+        win = rx.push(w[:, :, -1])  # the newest readings, step by step
+        assert win.readings.shape[3] == 3 and win.ids is not None
+        a_t, a_n = torch_ctrl.command(win), onboard.command(win)
+        worst = max(worst, float(np.abs(a_t - a_n).max()))
+    assert worst <= TOL, f"max abs difference {worst:.2e} m/s"
