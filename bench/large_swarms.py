@@ -3,7 +3,7 @@ reading its k strongest neighbours against its expert (the oracle on the k-neare
 on the same seeds. One command, markdown on stdout:
 
     python bench/large_swarms.py [--flights 3] [--flights-big 1] [--duration-big 60]
-                                 [--controllers learned,oracle,inverted] [override ...]
+                                 [--controllers learned,oracle,inverted] [--sizes 100,1000] [override ...]
 
 Every cell is the flights of `i2sl zigzag controller=<learned|oracle> iteration=3
 swarm.followers=<F> swarm.spawn=random flocking.max_neighbours=8 sensor.k_strongest=8
@@ -11,7 +11,8 @@ experiment.stop_on_separation=false` (same seeds), flown here without keeping th
 (1,000 followers x 33 links x 1,270 steps would be 0.7 GB). A separation in the paper's sense
 (some pair farther than 30 m) is certain for 100 or more followers at 1 m spacing, so it does not
 end these flights; a split (the 30 m graph of the swarm falls apart, SwarmLab union < 1) is
-reported beside it. Cost is wall time per agent-step of the flight loop (sensing, controller,
+reported beside it. Cost is CPU time of this process (and wall time, which on a shared machine
+also counts the others' load) per agent-step of the flight loop (sensing, controller,
 metrics, physics; take-off and the leader's head start excluded), on this machine while it runs.
 
 It then checks the cut-off of the sensing (a receiver hears its `sensor.hear_nearest` nearest
@@ -52,11 +53,11 @@ class _Sink:
         self.samples: list[np.ndarray] = []
         self.every = sample_every
         self.release = release_k  # the clock starts when the followers are released (after the head start)
-        self.t0 = 0.0
-        self.t1 = 0.0
+        self.t0 = (0.0, 0.0)  # (wall, CPU of this process) [s]
+        self.t1 = (0.0, 0.0)
 
     def __call__(self, rec) -> None:  # noqa: ANN001 - a StepRecord
-        now = time.perf_counter()
+        now = time.perf_counter(), time.process_time()
         if rec.k == self.release:
             self.t0 = now
         self.t1 = now
@@ -87,13 +88,15 @@ def cell(followers: int, controller: str, flights: int, duration_s: float | None
     step = {m: np.stack([r[m] for r in sink.metrics]) for m in STEP_METRICS}
     fm = flight_metrics(step, np.stack(sink.alive), cfg.sim.control_dt)
     steps = max(len(sink.metrics) - 1 - release, 1)
-    us = (sink.t1 - sink.t0) / (steps * flights * world.swarm.agents) * 1e6
+    per = steps * flights * world.swarm.agents
+    us = (sink.t1[0] - sink.t0[0]) / per * 1e6
+    cpu_us = (sink.t1[1] - sink.t0[1]) / per * 1e6
     return {"F": followers, "controller": controller, "n": flights, "coll": int((fm["collisions"] > 0).sum()),
             "fcoll": int((fm["follower_collisions"] > 0).sum()), "lead": int((fm["leader_contact_steps"] > 0).sum()),
             "sep": int((fm["separations"] > 0).sum()), "split": int((fm["min_union"] < 1).sum()),
             "dmin_med": float(np.median(fm["d_min"])), "dmin_min": float(fm["d_min"].min()),
             "lead_d": float(fm["mean_leader_distance_m"].mean()), "dur": float(fm["duration_s"].max()),
-            "us": us, "wall": wall, "samples": sink.samples, "world": world}
+            "us": us, "cpu_us": cpu_us, "wall": wall, "samples": sink.samples, "world": world}
 
 
 def cutoff_check(world, samples: list[np.ndarray]) -> dict:  # noqa: ANN001 - a World
@@ -128,21 +131,25 @@ def main() -> None:
     ap.add_argument("--duration-big", type=float, default=60.0, help="flight limit at F = 1,000 [s] (0: the full path)")
     ap.add_argument("--controllers", default="learned,oracle", help="comma separated (inverted: the baseline, "
                     "also on the k strongest readings)")
+    ap.add_argument("--sizes", default="100,1000", help="comma separated swarm sizes (100 and/or 1000)")
     ap.add_argument("overrides", nargs="*")
     a = ap.parse_args()
     t0 = time.perf_counter()
     rows = []
+    sizes = {int(x) for x in a.sizes.split(",")}
     for f, n, dur in ((100, a.flights, None), (1000, a.flights_big, a.duration_big or None)):
+        if f not in sizes:
+            continue
         for c in a.controllers.split(","):
             rows.append(cell(f, c, n, dur, a.overrides))
     print("| F | controller | flights | flown [s] | with a collision (leader incl.) | follower pairs only | with leader "
           "contact | with a pair > 30 m | split (union < 1) | median d_min [m] | min d_min [m] | mean leader distance [m] "
-          "| cost [µs / agent-step] |")
-    print("|" + "---|" * 13)
+          "| CPU [µs / agent-step] | wall [µs / agent-step] |")
+    print("|" + "---|" * 14)
     for r in rows:
         print(f"| {r['F']} | {r['controller']} | {r['n']} | {r['dur']:.0f} | {r['coll']}/{r['n']} | {r['fcoll']}/{r['n']} "
               f"| {r['lead']}/{r['n']} | {r['sep']}/{r['n']} | {r['split']}/{r['n']} | {r['dmin_med']:.2f} "
-              f"| {r['dmin_min']:.2f} | {r['lead_d']:.2f} | {r['us']:.1f} |")
+              f"| {r['dmin_min']:.2f} | {r['lead_d']:.2f} | {r['cpu_us']:.1f} | {r['us']:.1f} |")
     print()
     for r in rows:
         if r["controller"] != "learned":
