@@ -162,19 +162,39 @@ class RotorPyPhysics:
         return replace(self, params=replace(self.params, max_speed=np.asarray(max_speed, dtype=float)),
                        _cache=self._cache)
 
-    def _velocity_loop(self, sp: torch.Tensor, v: torch.Tensor, integ: torch.Tensor) -> torch.Tensor:
+    def _constants(self, r: int) -> dict[str, torch.Tensor]:
+        """Per-batch constant tensors of the velocity loop, built once per batch size ``r``.
+
+        ``idxs`` is the all-vehicles index as a tensor: RotorPy indexes every parameter and state
+        with it several times per derivative, and its default (a Python list) is converted to a
+        tensor at each of those indexings (half of a step at E = 20 before).
+        """
+        if ("const", r) not in self._cache:
+            c = self.cfg
+            i_gain = np.array([c.vel_i_xy, c.vel_i_xy, c.vel_i_z])
+            self._cache["const", r] = {
+                "idxs": torch.arange(r),
+                "p": torch.tensor([c.vel_p_xy, c.vel_p_xy, c.vel_p_z], dtype=torch.float64),
+                "i": _t(i_gain),
+                # anti-windup: the integral term alone never exceeds the envelope
+                "int_cap": _t(np.array([c.acc_max_xy, c.acc_max_xy, c.acc_max_up]) / np.maximum(i_gain, 1e-12)),
+                "g": torch.tensor([0.0, 0.0, GRAVITY], dtype=torch.float64),
+            }
+        return self._cache["const", r]
+
+    def _velocity_loop(self, sp: torch.Tensor, v: torch.Tensor, integ: torch.Tensor,
+                       k: dict[str, torch.Tensor]) -> torch.Tensor:
         """PX4-like velocity PI (MPC_*_VEL_P/I_ACC) inside the acceleration/tilt envelope.
 
         Args:
             sp, v, integ: (R, 3) setpoint [m/s], velocity [m/s], error integral [m].
+            k: the constants of :meth:`_constants`.
 
         Returns:
             (R, 3) demanded acceleration [m/s^2] (without gravity).
         """
         c = self.cfg
-        p = torch.tensor([c.vel_p_xy, c.vel_p_xy, c.vel_p_z], dtype=torch.float64)
-        i = torch.tensor([c.vel_i_xy, c.vel_i_xy, c.vel_i_z], dtype=torch.float64)
-        a = p * (sp - v) + i * integ  # (R, 3)
+        a = k["p"] * (sp - v) + k["i"] * integ  # (R, 3)
         acc_xy = min(c.acc_max_xy, GRAVITY * np.tan(np.radians(c.tilt_max_deg)))
         norm = torch.linalg.norm(a[:, :2], dim=-1, keepdim=True).clamp_min(1e-12)
         xy = a[:, :2] * torch.clamp(acc_xy / norm, max=1.0)  # tilt limit (clamp_norm)
@@ -196,22 +216,23 @@ class RotorPyPhysics:
         e, n, _ = state.pos.shape
         r = e * n
         veh = self._vehicle(r)
-        s = self._torch_state({"x": state.pos.reshape(r, 3), "v": state.vel.reshape(r, 3),
-                               "q": state.quat.reshape(r, 4), "w": state.omega.reshape(r, 3),
-                               "wind": np.repeat(state.wind, n, axis=0), "rotor_speeds": state.rotor.reshape(r, 4)})
-        sp = _t(sp_np.reshape(r, 3))
-        integ = _t(state.vel_int.reshape(r, 3))
+        k = self._constants(r)
         c, dt = self.cfg, self.cfg.dt_s
-        i_gain = np.array([c.vel_i_xy, c.vel_i_xy, c.vel_i_z])
-        # anti-windup: the integral term alone never exceeds the envelope
-        int_cap = _t(np.array([c.acc_max_xy, c.acc_max_xy, c.acc_max_up]) / np.maximum(i_gain, 1e-12))
-        g = torch.tensor([0.0, 0.0, GRAVITY], dtype=torch.float64)
         gust = self._gust(e) if c.gust else None
-        wind = _t(state.wind)
         gust_mem = state.gust.copy()
-        seed = int(rng.integers(2**62)) if (c.gust or c.motor_noise_rad_s > 0) else 0
-        with torch.random.fork_rng(devices=[]):
-            torch.manual_seed(seed)
+        seeded = c.gust or c.motor_noise_rad_s > 0
+        seed = int(rng.integers(2**62)) if seeded else 0
+        # inference mode: no autograd bookkeeping on RotorPy's few hundred small ops per step
+        with torch.inference_mode(), torch.random.fork_rng(devices=[], enabled=seeded):
+            s = self._torch_state({"x": state.pos.reshape(r, 3), "v": state.vel.reshape(r, 3),
+                                   "q": state.quat.reshape(r, 4), "w": state.omega.reshape(r, 3),
+                                   "wind": np.repeat(state.wind, n, axis=0),
+                                   "rotor_speeds": state.rotor.reshape(r, 4)})
+            sp = _t(sp_np.reshape(r, 3))
+            integ = _t(state.vel_int.reshape(r, 3))
+            wind = _t(state.wind)
+            if seeded:
+                torch.manual_seed(seed)
             if gust is not None:
                 for ax, name in enumerate(_GUST_AXES):
                     model = getattr(gust.wind, name)
@@ -222,9 +243,9 @@ class RotorPyPhysics:
                 if gust is not None:
                     wind = gust.update(0.0, None).double()  # (E, 3) [m/s]
                     s["wind"] = wind.repeat_interleave(n, dim=0)
-                integ = torch.clamp(integ + (sp - s["v"]) * dt, -int_cap, int_cap)
-                a = self._velocity_loop(sp, s["v"], integ)
-                s = veh.step(s, {"cmd_acc": a + g}, dt)
+                integ = torch.clamp(integ + (sp - s["v"]) * dt, -k["int_cap"], k["int_cap"])
+                a = self._velocity_loop(sp, s["v"], integ, k)
+                s = veh.step(s, {"cmd_acc": a + k["g"]}, dt, idxs=k["idxs"])
             if gust is not None:
                 for ax, name in enumerate(_GUST_AXES):
                     model = getattr(gust.wind, name)
