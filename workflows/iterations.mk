@@ -26,6 +26,7 @@
 #   make iteration N=2           iteration 2 up to date (and iteration 1 if it is not)
 #   make all OVR="model=paper"   any Hydra overrides, passed to every command
 #   make graph                   this graph, with the real file names
+#   make transfer                the last iteration on RotorPy (transfer cells, not part of all)
 SHELL       := /bin/bash
 .SHELLFLAGS := -o pipefail -ec
 .DELETE_ON_ERROR:
@@ -80,7 +81,7 @@ define finish
 @sed -n 's/^output: //p' $@.log | tail -n 1 > $@.tmp && test -s $@.tmp && mv -f $@.tmp $@ && rm -f $@.log
 endef
 
-.PHONY: all iteration oracle-zigzag report chain-clean graph
+.PHONY: all iteration oracle-zigzag report chain-clean graph transfer
 
 all: $(RUN)/zigzag.done $(RUN)/report.done
 
@@ -124,6 +125,18 @@ REPORT_INPUTS := $(foreach i,$(shell seq 1 $(ITERATIONS)),$(RUN)/iter$(i)/train.
 $(RUN)/report.done: $(REPORT_INPUTS) $(call conf_of,1) $(PARAMS) $(REPORT_PARAMS)
 	@rm -rf $(RUN)/.tmp-report-*
 	$(I2SL) report report.iterations=$(ITERATIONS) report.evals=$(RUN)/eval-iter out=$(RUN)/report $(CHAIN) $(OVR) | tee $@.log
+	$(finish)
+
+# Transfer (issue 11; not in `make all`: a RotorPy cell flies ~300x slower than a reduced one): the
+# last iteration's learned controller, the oracle and the sensor-inverted baseline on RotorPy with
+# and without gusts (TRANSFER_FLIGHTS flights per cell), beside the reduced model's own cells.
+TRANSFER         ?= [rotorpy,rotorpy_gusty]
+TRANSFER_FLIGHTS ?= 4
+transfer: $(RUN)/transfer.done
+$(RUN)/transfer.done: $(RUN)/iter$(ITERATIONS)/train.done $(call conf_of,$(ITERATIONS)) $(PARAMS)
+	@rm -rf $(RUN)/transfer-iter$(ITERATIONS) $(RUN)/.tmp-transfer-iter$(ITERATIONS)-*
+	$(I2SL) evaluate iteration=$(ITERATIONS) out=$(RUN)/transfer-iter$(ITERATIONS) 'evaluate.controllers=[learned,oracle,inverted]' \
+		'evaluate.transfer=$(TRANSFER)' evaluate.transfer_flights=$(TRANSFER_FLIGHTS) $(CHAIN) $(OVR) | tee $@.log
 	$(finish)
 
 # Every stamp with what it depends on, read from make's own rule database (conf files folded).

@@ -174,15 +174,20 @@ def train(overrides: Overrides = None, show_cfg: ShowCfg = False,
 
 
 def _evaluate_body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
+    from i2sl.config.compose import sim_choice, transfer_sims
     from i2sl.workflow.artifacts import atomic_dir
     from i2sl.workflow.evaluate import run_evaluate
 
+    overrides = run.record["overrides"]
+    transfer = transfer_sims(cfg, overrides)  # an unknown sim option fails before anything is written
     final = out_dir(cfg, run)
     ev = cfg.evaluate
-    cells = len(ev.experiments) * len(ev.spawns) * len(ev.controllers)
+    cells = len(ev.experiments) * (len(ev.spawns) * len(ev.controllers)
+                                   + len(transfer) * len(ev.transfer_spawns) * len(ev.transfer_controllers))
     with atomic_dir(final) as tmp, progress_bar(f"evaluate iteration {cfg.iteration.index}", cells) as bar:
         task = bar.add_task("cells", total=cells)
-        r = run_evaluate(cfg, config_yaml, tmp, on_progress=lambda _: bar.advance(task), shown_as=final)
+        r = run_evaluate(cfg, config_yaml, tmp, on_progress=lambda _: bar.advance(task), shown_as=final,
+                         sim_name=sim_choice(overrides), transfer=transfer)
     run.add_output("evaluation", final)
     run.log_metrics({"learned_meets_bar_all_cells": r["learned_meets_bar_all_cells"], "flights": r["flights"]})
     run.set("cells", r["cells"])

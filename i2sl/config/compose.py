@@ -215,3 +215,36 @@ def load_saved_config(path: Path) -> I2SLConfig:
 def to_yaml(cfg: DictConfig) -> str:
     """The resolved config as YAML (saved beside every output)."""
     return OmegaConf.to_yaml(cfg, resolve=True)
+
+
+def _key(override: str) -> str:
+    return override.partition("=")[0].strip().lstrip("+~")
+
+
+def sim_choice(overrides: list[str]) -> str:
+    """The ``sim=`` option a composition with ``overrides`` flies (the last ``sim=``, else the default)."""
+    chosen = [o.partition("=")[2].strip().strip("'\"") for o in overrides if _key(o) == "sim"]
+    return chosen[-1] if chosen else next((d for g, _, d in config_groups() if g == "sim"), None) or "default"
+
+
+def transfer_sims(cfg: I2SLConfig, overrides: list[str], defaults: list[str] | None = None) -> dict[str, Any]:
+    """The :class:`~i2sl.sim.config.SimConfig` of each ``evaluate.transfer`` option, by name.
+
+    Each is composed with the run's own overrides and ``sim=<option>`` in place of its ``sim=``
+    choice, so keys set elsewhere (``recipe=paper``'s leader-contact rule, a user's
+    ``sim.collision_distance_m``) hold on every physics.
+
+    Raises:
+        ConfigError: an unknown option, or the evaluation's own ``sim=`` option, named as
+            ``evaluate.transfer=<value>``.
+    """
+    options = _group_options("sim")
+    own = sim_choice(list(defaults or []) + list(overrides))
+    out = {}
+    for name in cfg.evaluate.transfer:
+        check(name in options, "evaluate.transfer", name, f"unknown sim option (choose from: {', '.join(options)})")
+        check(name != own, "evaluate.transfer", name, f"is this evaluation's own sim={own}; name other physics")
+        sub, _ = load_config([o for o in overrides if _key(o) != "sim"] + [f"sim={name}"],
+                             [d for d in defaults or [] if _key(d) != "sim"])
+        out[name] = sub.sim
+    return out

@@ -59,6 +59,10 @@ class EvaluateConfig:
     max_bad_records: int = 5  # record at most this many bad flights per cell, the lowest d_min (0: all; `i2sl review` regenerates any)
     figures: bool = True  # trajectory and distance figures of the first flight of each cell
     cache: bool = True  # reuse the oracle's and the baseline's cells across iterations (same seed, config, code)
+    transfer: list[str] = field(default_factory=list)  # sim options also flown (transfer cells), e.g. [rotorpy, rotorpy_gusty]
+    transfer_flights: int = 4  # seeded flights per transfer cell (RotorPy flies ~300x slower than the reduced model)
+    transfer_spawns: list[str] = field(default_factory=lambda: ["line"])  # spawn kinds of the transfer cells
+    transfer_controllers: list[str] = field(default_factory=lambda: ["learned", "oracle", "inverted"])  # flown there
 
     def __post_init__(self) -> None:
         check(self.flights >= 1, "evaluate.flights", self.flights, "must be >= 1")
@@ -70,6 +74,13 @@ class EvaluateConfig:
             check(s in ("line", "random"), "evaluate.spawns", s, "must be among ('line', 'random')")
         for x in self.experiments:
             check(x in ("zigzag", "square"), "evaluate.experiments", x, "must be among ('zigzag', 'square')")
+        check(self.transfer_flights >= 1, "evaluate.transfer_flights", self.transfer_flights, "must be >= 1")
+        for s in self.transfer_spawns:
+            check(s in ("line", "random"), "evaluate.transfer_spawns", s, "must be among ('line', 'random')")
+        for c in self.transfer_controllers:
+            check(c in CONTROLLERS, "evaluate.transfer_controllers", c, f"must be among {CONTROLLERS}")
+        check(len(set(self.transfer)) == len(self.transfer), "evaluate.transfer", self.transfer,
+              "must not name a sim option twice")
 
 
 @dataclass(kw_only=True)

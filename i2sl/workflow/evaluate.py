@@ -20,11 +20,20 @@ from i2sl.config.schema import I2SLConfig
 from i2sl.rollout.config import ExperimentConfig, LeaderConfig
 from i2sl.rollout.experiment import fly_experiment
 from i2sl.rollout.log import FlightLog
+from i2sl.sim.config import SimConfig
 from i2sl.sim.metrics import flight_metrics
 from i2sl.workflow import evalcache
 from i2sl.workflow.build import make_controller, world_from_config
 from i2sl.workflow.seeding import derive_rng
-from i2sl.workflow.worst import flights_to_record, is_bad, rrd_path, worst_markdown
+from i2sl.workflow.transfer import (
+    reduced_rows,
+    transfer_cell_dir,
+    transfer_config,
+    transfer_markdown,
+    transfer_result,
+    transfer_summary,
+)
+from i2sl.workflow.worst import flights_to_record, is_bad, worst_markdown
 
 PATHS = {"zigzag": {"pilot": "zigzag", "repeats": 3}, "square": {"pilot": "square", "repeats": 2}}
 BAR = 0.25  # the issue's bar: median d_min and d_max within +-25 % of the oracle's
@@ -114,8 +123,45 @@ def markdown_table(summary: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _fly_or_load(cfg: I2SLConfig, exp: str, spawn: str, name: str, out: Path, cell_rel: str, tag: str) -> pd.DataFrame:
+    """The rows of one cell (flown, or from the reference cache), its recordings and figures under
+    ``out / cell_rel``; ``tag`` prefixes titles (the iteration, the physics)."""
+    from i2sl.record import plot_distances, plot_trajectories, write_flight_rrd
+
+    it = cfg.iteration.index
+    cell = out / cell_rel
+    key = (evalcache.cell_key(cell_config(cfg, exp, spawn), name)
+           if cfg.evaluate.cache and name in evalcache.CACHED else None)
+    rows = evalcache.load(cfg.paths.cache_dir(), key, cell) if key else None
+    if rows is not None:  # flown before by this code on this config: the same flights
+        rows["iteration"] = it
+        if "rrd" in rows:  # the cache keeps paths relative to the cell
+            rows["rrd"] = [f"{cell_rel}/{p.rsplit('/', 1)[-1]}" if p else "" for p in rows["rrd"]]
+        return rows
+    ccfg, log = fly_cell(cfg, exp, spawn, name)
+    rows = flight_rows(log, cfg.sim.control_dt, iteration=it, controller=name,
+                       experiment=exp, spawn=spawn, sensor=cfg.sensor.profile)
+    cell.mkdir(parents=True)
+    recorded = flights_to_record(record_policy(cfg), is_bad(rows).to_numpy(), rows["d_min"].to_numpy(),
+                                 cfg.evaluate.max_bad_records)
+    title = f"{name} {exp} {spawn}" if key else f"{tag} {name} {exp} {spawn}"
+    for e in recorded:
+        write_flight_rrd(cell / f"flight_{int(e):03d}.rrd", log, int(e), title=f"{title} flight {e}",
+                         readings=cfg.evaluate.readings)
+    rows["rrd"] = ""
+    rows.loc[recorded, "rrd"] = [f"{cell_rel}/flight_{int(e):03d}.rrd" for e in recorded]
+    if cfg.evaluate.figures:
+        plot_trajectories(cell / "trajectory.png", log, 0, title=f"{title} spawn")
+        plot_distances(cell / "distances.png", log, 0, title=f"{title} spawn",
+                       collision_m=ccfg.sim.collision_distance_m)
+    if key:
+        evalcache.store(cfg.paths.cache_dir(), key, rows, cell)
+    return rows
+
+
 def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
-                 on_progress: Callable[[str], None] | None = None, shown_as: Path | None = None) -> dict:
+                 on_progress: Callable[[str], None] | None = None, shown_as: Path | None = None,
+                 sim_name: str = "default", transfer: dict[str, SimConfig] | None = None) -> dict:
     """Fly every cell for every controller; write metrics.parquet, summary.md, figures, .rrd files.
 
     Args:
@@ -124,11 +170,12 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
         out: the directory written into (may be a temporary one renamed afterwards).
         on_progress: called with "experiment/spawn/controller" after each cell.
         shown_as: the directory as the user will find it, in summary.md's paths (default ``out``).
+        sim_name: the ``sim=`` option of ``cfg.sim`` (the ``sim`` column of its rows).
+        transfer: the sim configs of ``evaluate.transfer`` by option name (see
+            :func:`i2sl.config.compose.transfer_sims`), flown as transfer cells.
     """
-    from i2sl.record import plot_distances, plot_trajectories, write_flight_rrd
-
     it = cfg.iteration.index
-    policy = record_policy(cfg)
+    transfer = transfer or {}
     for exp, spawn in [(e, s) for e in cfg.evaluate.experiments for s in cfg.evaluate.spawns][:1]:
         first = cell_config(cfg, exp, spawn)
         for name in cfg.evaluate.controllers:  # a missing or mismatched model fails before any flight
@@ -137,51 +184,38 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
     for exp in cfg.evaluate.experiments:
         for spawn in cfg.evaluate.spawns:
             for name in cfg.evaluate.controllers:
-                cell = out / f"{exp}-{spawn}-{name}"
-                key = (evalcache.cell_key(cell_config(cfg, exp, spawn), name)
-                       if cfg.evaluate.cache and name in evalcache.CACHED else None)
-                rows = evalcache.load(cfg.paths.cache_dir(), key, cell) if key else None
-                if rows is not None:  # flown before by this code on this config: the same flights
-                    rows["iteration"] = it
-                    frames.append(rows)
-                    if on_progress is not None:
-                        on_progress(f"{exp}/{spawn}/{name}")
-                    continue
-                ccfg, log = fly_cell(cfg, exp, spawn, name)
-                rows = flight_rows(log, cfg.sim.control_dt, iteration=it, controller=name,
-                                   experiment=exp, spawn=spawn, sensor=cfg.sensor.profile)
-                cell.mkdir(parents=True)
-                recorded = flights_to_record(policy, is_bad(rows).to_numpy(), rows["d_min"].to_numpy(),
-                                             cfg.evaluate.max_bad_records)
-                for e in recorded:
-                    write_flight_rrd(out / rrd_path(exp, spawn, name, int(e)), log, int(e),
-                                     title=f"{name} {exp} {spawn} flight {e}" if key else
-                                     f"iteration {it} {name} {exp} {spawn} flight {e}",
-                                     readings=cfg.evaluate.readings)
-                rows["rrd"] = ""
-                rows.loc[recorded, "rrd"] = [rrd_path(exp, spawn, name, int(e)) for e in recorded]
-                frames.append(rows)
-                if cfg.evaluate.figures:
-                    title = f"{name} - {exp} - {spawn} spawn" if key else f"iter {it} - {name} - {exp} - {spawn} spawn"
-                    plot_trajectories(cell / "trajectory.png", log, 0, title=title)
-                    plot_distances(cell / "distances.png", log, 0, title=title,
-                                   collision_m=ccfg.sim.collision_distance_m)
-                if key:
-                    evalcache.store(cfg.paths.cache_dir(), key, rows, cell)
+                rows = _fly_or_load(cfg, exp, spawn, name, out, f"{exp}-{spawn}-{name}", f"iteration {it}")
+                frames.append(rows.assign(sim=sim_name, transfer=False))
                 if on_progress is not None:
                     on_progress(f"{exp}/{spawn}/{name}")
+    for sim, scfg in transfer.items():
+        tcfg = transfer_config(cfg, scfg)
+        for exp in cfg.evaluate.experiments:
+            for spawn in cfg.evaluate.transfer_spawns:
+                for name in cfg.evaluate.transfer_controllers:
+                    rows = _fly_or_load(tcfg, exp, spawn, name, out, transfer_cell_dir(sim, exp, spawn, name),
+                                        f"iteration {it} sim={sim}")
+                    frames.append(rows.assign(sim=sim, transfer=True))
+                    if on_progress is not None:
+                        on_progress(f"{sim}/{exp}/{spawn}/{name}")
     df = pd.concat(frames, ignore_index=True)
     df.to_parquet(out / "metrics.parquet", index=False)
-    summary = summarize(df)
-    (out / "summary.md").write_text(f"# Evaluation, iteration {it}, sensor {cfg.sensor.profile}\n\n"
-                                    + markdown_table(summary) + "\n"
-                                    + worst_markdown(df, str(shown_as or out)))
+    own = reduced_rows(df)
+    summary = summarize(own)
+    tsum = transfer_summary(df)
+    ttext = (f"## Transfer: trained in sim={sim_name}, flown on other physics\n\n" + transfer_markdown(tsum) + "\n"
+             if not tsum.empty else "")
+    (out / "summary.md").write_text(f"# Evaluation, iteration {it}, sensor {cfg.sensor.profile}, sim {sim_name}\n\n"
+                                    + markdown_table(summary) + "\n" + ttext
+                                    + worst_markdown(own, str(shown_as or out)))
     (out / "config.yaml").write_text(config_yaml)
     learned = summary[summary.controller == "learned"]
-    result = {"iteration": it, "sensor": cfg.sensor.profile, "flights": int(len(df)),
-              "recorded_flights": int((df.rrd != "").sum()), "bad_flights": int(is_bad(df).sum()),
+    result = {"iteration": it, "sensor": cfg.sensor.profile, "sim": sim_name, "flights": int(len(df)),
+              "recorded_flights": int((df.rrd != "").sum()), "bad_flights": int(is_bad(own).sum()),
               "learned_meets_bar_all_cells": bool(len(learned) and learned.meets_bar.all()),
               "meets_bar_all_cells": {str(c): bool(g.meets_bar.all()) for c, g in summary.groupby("controller")},
               "cells": json.loads(summary.to_json(orient="records"))}
+    if not tsum.empty:
+        result["transfer"] = json.loads(json.dumps(transfer_result(tsum), default=float))
     (out / "summary.json").write_text(json.dumps(result, indent=2))
     return result

@@ -15,6 +15,7 @@ from i2sl.rollout.experiment import fly_experiment
 from i2sl.workflow.build import make_controller, world_from_config
 from i2sl.workflow.evaluate import cell_config, markdown_table, summarize
 from i2sl.workflow.seeding import derive_rng
+from i2sl.workflow.transfer import reduced_rows, transfer_markdown, transfer_summary
 
 
 def iteration_table(cfg: I2SLConfig, evals: list[pd.DataFrame]) -> pd.DataFrame:
@@ -74,6 +75,8 @@ def run_report(cfg: I2SLConfig, out: Path) -> dict:
         if not p.is_file():
             raise UserError(f"report: {p} is missing (run `i2sl evaluate iteration={i} out={p.parent}`)")
         evals.append(pd.read_parquet(p))
+    transfer = transfer_summary(evals[-1])  # the last evaluation's transfer cells, if it flew any
+    evals = [reduced_rows(df) for df in evals]
     table = iteration_table(cfg, evals)
     table.to_csv(out / "iterations.csv", index=False)
     panels = []  # the same zigzag flight (seed, line spawn) for every controller, like Figs. 1-4
@@ -93,6 +96,8 @@ def run_report(cfg: I2SLConfig, out: Path) -> dict:
             "Learned rows pool every evaluation flight of that iteration (zigzag and square, line and random "
             "spawns); the oracle and the baseline rows come from the last iteration's evaluation (same seeds).\n\n"
             + _md(table) + f"\n## Iteration {n} per cell\n\n" + markdown_table(final)
+            + (f"\n## Transfer (iteration {n}): trained in the reduced model, flown on other physics\n\n"
+               + transfer_markdown(transfer) if not transfer.empty else "")
             + "\n![trajectories](trajectories.png)\n\n![distances](distances.png)\n")
     (out / "report.md").write_text(text)
     return {"iterations": n, "rows": json.loads(table.to_json(orient="records")),

@@ -22,6 +22,7 @@ from i2sl.config.schema import I2SLConfig
 from i2sl.errors import UserError
 from i2sl.sim.metrics import flight_metrics
 from i2sl.workflow.evaluate import fly_cell
+from i2sl.workflow.transfer import reduced_rows
 from i2sl.workflow.worst import flight_name, parse_flight, worst_flight
 
 EVALUATION_FILES = ("config.yaml", "metrics.parquet", "summary.json")
@@ -50,7 +51,7 @@ def load_evaluation(run: Path) -> tuple[I2SLConfig, pd.DataFrame]:
     if not need <= set(df.columns) or df.empty:
         raise UserError(f"{run / 'metrics.parquet'}: not an evaluation's flight table "
                         f"(needs columns {', '.join(sorted(need))})")
-    return cfg, df
+    return cfg, reduced_rows(df)  # transfer cells (other physics) are not re-flown here
 
 
 def pick_flight(df: pd.DataFrame, spec: str | None) -> tuple[str, str, int, str]:
