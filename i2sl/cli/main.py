@@ -88,6 +88,7 @@ def collect(overrides: Overrides = None, show_cfg: ShowCfg = False,
             resume: Annotated[bool, typer.Option("--resume", help="continue an interrupted collection from its finished shards")] = False,
             assemble: Annotated[bool, typer.Option("--assemble", help="fly nothing: commit the shards cluster jobs finished")] = False) -> None:
     """Collect iteration i's episodes under pi_i (DAgger) into a new dataset version."""
+    from i2sl.config.compose import sim_choice
     from i2sl.workflow.collect import check_collect_inputs, run_collect
 
     def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
@@ -96,7 +97,8 @@ def collect(overrides: Overrides = None, show_cfg: ShowCfg = False,
         with progress_bar(f"collect iteration {cfg.iteration.index}", cfg.iteration.episodes) as bar:
             task = bar.add_task("episodes", total=cfg.iteration.episodes)
             r = run_collect(cfg, run.record["config"], final, revision(),
-                            on_progress=lambda n: bar.update(task, completed=n), resume=resume, assemble_only=assemble)
+                            on_progress=lambda n: bar.update(task, completed=n), resume=resume, assemble_only=assemble,
+                            sim=sim_choice(run.record["overrides"]))
         run.add_output("dataset", r["path"])
         run.log_metrics(r)
         if r["resumed_shards"]:
@@ -293,7 +295,7 @@ def datasets(root: Annotated[Path, typer.Option(help="datasets root")] = Path("d
     def go() -> None:
         df = list_versions(root, name)
         cols = [c for c in ("name", "version", "created_at", "rows_samples", "rows_flight", "bytes_own",
-                            "bytes_referenced", "parents") if c in df.columns]
+                            "bytes_referenced", "parents", "physics") if c in df.columns]
         show_table(df[cols], title=f"datasets under {root}")
 
     guarded(go)

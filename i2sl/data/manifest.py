@@ -238,3 +238,34 @@ def fsync_dir(path: Path) -> None:
         pass
     finally:
         os.close(fd)
+
+
+PHYSICS_KEY = "physics"  # extra.physics: the physics the rows were flown in (from issue 11 on)
+
+
+def version_physics(manifest: dict) -> list[dict]:
+    """The physics a version's rows were flown in, one entry per distinct physics.
+
+    Each entry is ``{"sim": option name or None, "engine": "reduced" | "rotorpy", "recorded": bool}``.
+    A collected version records its own (``extra.physics``), an aggregate the union of its
+    parents'. Versions written before physics was recorded still read: their entry comes from the
+    ``sim.engine`` of the config in the manifest (``"reduced"`` where that key is absent, as every
+    version before ``sim.engine`` existed was flown in the reduced model), with ``recorded`` False.
+    """
+    found = manifest.get("extra", {}).get(PHYSICS_KEY)
+    if found is not None:
+        entries = found if isinstance(found, list) else [found]
+        return [{"sim": e.get("sim"), "engine": e.get("engine"), "recorded": True} for e in entries]
+    engine = ((manifest.get("config") or {}).get("sim") or {}).get("engine", "reduced")
+    return [{"sim": None, "engine": engine, "recorded": False}]
+
+
+def merge_physics(manifests: Iterable[dict]) -> list[dict]:
+    """The distinct physics of several versions (an aggregate's parents), in first-seen order."""
+    out: list[dict] = []
+    for m in manifests:
+        for e in version_physics(m):
+            entry = {"sim": e["sim"], "engine": e["engine"]}
+            if entry not in out:
+                out.append(entry)
+    return out

@@ -26,6 +26,7 @@ from i2sl.data.manifest import (
     manifest_problems,
     resolve,
     version_dirs,
+    version_physics,
 )
 from i2sl.errors import UserError
 
@@ -266,7 +267,7 @@ def list_versions(root: str | Path, name: str | None = None) -> pd.DataFrame:
 
     Columns: name, version, k, created_at, rows_<table> for every table, bytes_own (files stored
     in the version), bytes_referenced (symlinked files of other versions), parents (comma
-    separated), content_hash, seed, code_revision, problem ('' if the manifest is fine; data files
+    separated), physics (the sim options or engines its rows were flown in), content_hash, seed, code_revision, problem ('' if the manifest is fine; data files
     are not hashed here, use :func:`verify`).
     """
     root = Path(root)
@@ -292,10 +293,11 @@ def list_versions(root: str | Path, name: str | None = None) -> pd.DataFrame:
                     bytes_referenced=sum(e["bytes"] for e in files if e["origin"] is not None),
                     parents=",".join(manifest["parents"]),
                     content_hash=manifest["content_hash"], seed=manifest["seed"],
-                    code_revision=manifest["code_revision"])
+                    code_revision=manifest["code_revision"],
+                    physics=",".join(e["sim"] or e["engine"] for e in version_physics(manifest)))
             rows.append(row)
     base = ["name", "version", "k", "created_at"]
-    tail = ["bytes_own", "bytes_referenced", "parents", "content_hash", "seed", "code_revision",
+    tail = ["bytes_own", "bytes_referenced", "parents", "physics", "content_hash", "seed", "code_revision",
             "problem"]
     table_cols = sorted({c for r in rows for c in r if c.startswith("rows_")})
     df = pd.DataFrame(rows, columns=base + table_cols + tail)

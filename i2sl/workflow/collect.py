@@ -15,6 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from i2sl.config.schema import I2SLConfig
+from i2sl.data.manifest import PHYSICS_KEY
 from i2sl.data.staging import StagedVersion, discard_staging, material_key, stage_version
 from i2sl.errors import ConfigError, UserError
 from i2sl.workflow.lineage import COLLECTED
@@ -46,7 +47,7 @@ def check_collect_inputs(cfg: I2SLConfig) -> None:
 
 def run_collect(cfg: I2SLConfig, config: dict, rrd_dir: Path | None, code_revision: str,
                 on_progress: Callable[[int], None] | None = None, *, resume: bool = False,
-                assemble_only: bool = False) -> dict:
+                assemble_only: bool = False, sim: str | None = None) -> dict:
     """Collect ``iteration.episodes`` episodes of iteration i under pi_i and commit a version of E_i.
 
     Args:
@@ -59,6 +60,7 @@ def run_collect(cfg: I2SLConfig, config: dict, rrd_dir: Path | None, code_revisi
             fly only the others (without it, finished shards are refused, never silently reused).
         assemble_only: fly nothing; commit the shards that cluster jobs left in the staging area
             (a missing shard is an error).
+        sim: the ``sim=`` option flown (recorded with ``sim.engine`` as the manifest's physics).
 
     Returns:
         facts about the collection: dataset, version, rows, beta, episodes, executed shares.
@@ -73,7 +75,8 @@ def run_collect(cfg: I2SLConfig, config: dict, rrd_dir: Path | None, code_revisi
             _fly_missing(cfg, st, tools, rrd_dir, on_progress)
             st.commit(config=config, seed=cfg.seed, code_revision=code_revision,
                       extra={"kind": COLLECTED, "iteration": it, "beta": cfg.beta.beta(it), "mode": cfg.beta.mode,
-                             "episodes": cfg.iteration.episodes, "shards": cfg.collect.shards})
+                             "episodes": cfg.iteration.episodes, "shards": cfg.collect.shards,
+                             PHYSICS_KEY: {"sim": sim, "engine": cfg.sim.engine}})
     discard_staging(st.path)  # the version is committed: its shards are no longer needed
     return _summary(cfg, st)
 
