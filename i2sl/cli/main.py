@@ -185,7 +185,7 @@ def _evaluate_body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
     final = out_dir(cfg, run)
     ev = cfg.evaluate
     cells = len(ev.experiments) * (len(ev.spawns) * len(ev.controllers)
-                                   + len(transfer) * len(ev.transfer_spawns) * len(ev.transfer_controllers))
+                                   + len(transfer) * len(ev.transfer_spawns))
     with atomic_dir(final) as tmp, progress_bar(f"evaluate iteration {cfg.iteration.index}", cells) as bar:
         task = bar.add_task("cells", total=cells)
         r = run_evaluate(cfg, config_yaml, tmp, on_progress=lambda _: bar.advance(task), shown_as=final,

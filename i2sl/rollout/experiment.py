@@ -6,7 +6,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from i2sl.control.interface import ReadingsController, TruthController
+from i2sl.control.interface import ReadingsController, TruthController, TruthView
+from i2sl.control.readings import ReadingWindow
 from i2sl.rollout.config import ExperimentConfig
 from i2sl.rollout.flight import StepRecord, controller_policy, run_flights
 from i2sl.rollout.log import FlightLog
@@ -49,3 +50,45 @@ def fly_experiment(world: World, controller: TruthController | ReadingsControlle
                       on_step=sink, on_progress=on_progress)
     return FlightLog.from_records(sink.records, controller=controller.name, seeds=seed + np.arange(e),
                                   takeoff_s=end.takeoff_s, end_reason=end.reason, rejected=end.rejected)
+
+
+def fly_experiment_stacked(world: World, controllers: list[TruthController | ReadingsController],
+                           exp: ExperimentConfig, rng: np.random.Generator, seed: int,
+                           on_progress: Callable[[int], None] | None = None) -> list[FlightLog]:
+    """Fly ``exp.flights`` flights per controller, every controller's flights in one batch of worlds.
+
+    The K controllers fly K copies of the same E spawns as K × E parallel worlds of one world
+    batch (one physics batch: RotorPy's cost per step is mostly per call, not per vehicle), so
+    each controller's flight i starts from the same spawn and follows the same leader path; sensor
+    noise and gusts are drawn per world, so each controller sees its own draws of them.
+
+    Returns:
+        one :class:`FlightLog` per controller, in order, each with E flights.
+    """
+    e, k = exp.flights, len(controllers)
+    start, _ = spawn(e, world.swarm, world.sim.takeoff_altitude_m, rng, clear_path_m=head_start_path(world.leader))
+    for c in controllers:
+        c.reset(e)
+    policies = [controller_policy(c) for c in controllers]
+    hist = [getattr(c, "history", 5) for c in controllers]
+    history = max(hist)
+
+    def policy(truth: TruthView, window: ReadingWindow, rng_: np.random.Generator) -> tuple:
+        cmds, whos = [], []
+        for j, (p, h) in enumerate(zip(policies, hist, strict=True)):
+            sl = slice(j * e, (j + 1) * e)
+            d = p(TruthView(pos=truth.pos[sl], vel=truth.vel[sl]), ReadingWindow(window.readings[sl, :, history - h:]),
+                  rng_)
+            cmds.append(d[0])
+            whos.append(d[1])
+        return np.concatenate(cmds), np.concatenate(whos), None
+
+    policy.reads_readings = any(getattr(p, "reads_readings", False) for p in policies)  # type: ignore[attr-defined]
+    sink = _Accumulator()
+    end = run_flights(world, policy, np.concatenate([start] * k), rng, history=history,
+                      max_duration_s=exp.max_duration_s, tail_s=exp.tail_s,
+                      stop_on_collision=exp.stop_on_collision, stop_on_separation=exp.stop_on_separation,
+                      on_step=sink, on_progress=on_progress)
+    log = FlightLog.from_records(sink.records, controller="stack", seeds=np.tile(seed + np.arange(e), k),
+                                 takeoff_s=end.takeoff_s, end_reason=end.reason, rejected=end.rejected)
+    return [log.worlds(slice(j * e, (j + 1) * e), controller=c.name) for j, c in enumerate(controllers)]

@@ -69,3 +69,13 @@ class FlightLog:
     def steps_of(self, flight: int) -> int:
         """Number of control steps flight ``flight`` actually flew."""
         return int(self.alive[:, flight].sum())
+
+    def worlds(self, sl: slice, *, controller: str) -> FlightLog:
+        """The flights ``sl`` of this log as a log of their own (steps after the last of them ends dropped)."""
+        alive = self.alive[:, sl]
+        steps = int(np.nonzero(alive.any(axis=1))[0].max()) + 1 if alive.any() else len(self.t)
+        return FlightLog(t=self.t[:steps], pos=self.pos[:steps, sl], vel=self.vel[:steps, sl],
+                         cmd=self.cmd[:steps, sl], readings=self.readings[:steps, sl], alive=alive[:steps],
+                         metrics={k: v[:steps, sl] for k, v in self.metrics.items()}, controller=controller,
+                         seeds=self.seeds[sl], takeoff_s=self.takeoff_s[sl], end_reason=self.end_reason[sl],
+                         rejected=None if self.rejected is None else self.rejected[sl])

@@ -18,7 +18,7 @@ import pandas as pd
 
 from i2sl.config.schema import I2SLConfig
 from i2sl.rollout.config import ExperimentConfig, LeaderConfig
-from i2sl.rollout.experiment import fly_experiment
+from i2sl.rollout.experiment import fly_experiment, fly_experiment_stacked
 from i2sl.rollout.log import FlightLog
 from i2sl.sim.config import SimConfig
 from i2sl.sim.metrics import flight_metrics
@@ -123,28 +123,16 @@ def markdown_table(summary: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _fly_or_load(cfg: I2SLConfig, exp: str, spawn: str, name: str, out: Path, cell_rel: str, tag: str) -> pd.DataFrame:
-    """The rows of one cell (flown, or from the reference cache), its recordings and figures under
-    ``out / cell_rel``; ``tag`` prefixes titles (the iteration, the physics)."""
+def _record_cell(cfg: I2SLConfig, rows: pd.DataFrame, log: FlightLog, out: Path, cell_rel: str, title: str,
+                 collision_m: float) -> None:
+    """The .rrd files (``evaluate.record``) and figures of one flown cell under ``out / cell_rel``;
+    sets ``rows["rrd"]`` to the recordings' paths relative to ``out``."""
     from i2sl.record import plot_distances, plot_trajectories, write_flight_rrd
 
-    it = cfg.iteration.index
     cell = out / cell_rel
-    key = (evalcache.cell_key(cell_config(cfg, exp, spawn), name)
-           if cfg.evaluate.cache and name in evalcache.CACHED else None)
-    rows = evalcache.load(cfg.paths.cache_dir(), key, cell) if key else None
-    if rows is not None:  # flown before by this code on this config: the same flights
-        rows["iteration"] = it
-        if "rrd" in rows:  # the cache keeps paths relative to the cell
-            rows["rrd"] = [f"{cell_rel}/{p.rsplit('/', 1)[-1]}" if p else "" for p in rows["rrd"]]
-        return rows
-    ccfg, log = fly_cell(cfg, exp, spawn, name)
-    rows = flight_rows(log, cfg.sim.control_dt, iteration=it, controller=name,
-                       experiment=exp, spawn=spawn, sensor=cfg.sensor.profile)
     cell.mkdir(parents=True)
     recorded = flights_to_record(record_policy(cfg), is_bad(rows).to_numpy(), rows["d_min"].to_numpy(),
                                  cfg.evaluate.max_bad_records)
-    title = f"{name} {exp} {spawn}" if key else f"{tag} {name} {exp} {spawn}"
     for e in recorded:
         write_flight_rrd(cell / f"flight_{int(e):03d}.rrd", log, int(e), title=f"{title} flight {e}",
                          readings=cfg.evaluate.readings)
@@ -152,10 +140,63 @@ def _fly_or_load(cfg: I2SLConfig, exp: str, spawn: str, name: str, out: Path, ce
     rows.loc[recorded, "rrd"] = [f"{cell_rel}/flight_{int(e):03d}.rrd" for e in recorded]
     if cfg.evaluate.figures:
         plot_trajectories(cell / "trajectory.png", log, 0, title=f"{title} spawn")
-        plot_distances(cell / "distances.png", log, 0, title=f"{title} spawn",
-                       collision_m=ccfg.sim.collision_distance_m)
+        plot_distances(cell / "distances.png", log, 0, title=f"{title} spawn", collision_m=collision_m)
+
+
+def _fly_or_load(cfg: I2SLConfig, exp: str, spawn: str, name: str, out: Path, cell_rel: str, tag: str) -> pd.DataFrame:
+    """The rows of one cell (flown, or from the reference cache), its recordings and figures under
+    ``out / cell_rel``; ``tag`` prefixes titles (the iteration)."""
+    it = cfg.iteration.index
+    cell = out / cell_rel
+    key = (evalcache.cell_key(cell_config(cfg, exp, spawn), name)
+           if cfg.evaluate.cache and name in evalcache.CACHED else None)
+    rows = evalcache.load(cfg.paths.cache_dir(), key, cell) if key else None
+    if rows is not None:  # flown before by this code on this config: the same flights
+        rows["iteration"] = it
+        return rows
+    ccfg, log = fly_cell(cfg, exp, spawn, name)
+    rows = flight_rows(log, cfg.sim.control_dt, iteration=it, controller=name,
+                       experiment=exp, spawn=spawn, sensor=cfg.sensor.profile)
+    _record_cell(cfg, rows, log, out, cell_rel, f"{name} {exp} {spawn}" if key else f"{tag} {name} {exp} {spawn}",
+                 ccfg.sim.collision_distance_m)
     if key:
         evalcache.store(cfg.paths.cache_dir(), key, rows, cell)
+    return rows
+
+
+def _fly_transfer(cfg: I2SLConfig, sim: str, exp: str, spawn: str, out: Path) -> pd.DataFrame:
+    """One transfer cell: every ``evaluate.transfer_controllers`` controller in one batch of worlds
+    (:func:`fly_experiment_stacked`), or its rows from the cache (keyed also on the learned
+    model's bytes when a learned controller flies in it)."""
+    names = list(cfg.evaluate.transfer_controllers)
+    it = cfg.iteration.index
+    ccfg = cell_config(cfg, exp, spawn)
+    stack_rel = transfer_cell_dir(sim, exp, spawn)
+    key = None
+    if cfg.evaluate.cache:
+        from i2sl.data.manifest import file_sha256
+        from i2sl.policy.paths import model_path  # a path only, no torch
+
+        models = [file_sha256(model_path(cfg.paths.models, it)) for n in names if n not in evalcache.CACHED]
+        key = evalcache.cell_key(ccfg, "+".join(names) + "".join(f":{m}" for m in models))
+        rows = evalcache.load(cfg.paths.cache_dir(), key, out / stack_rel)
+        if rows is not None:
+            rows["iteration"] = it
+            return rows
+    world = world_from_config(ccfg)
+    ctrls = [make_controller(ccfg, world, n, iteration=it) for n in names]
+    rng = derive_rng(cfg.seed, "evaluate", "transfer", exp, spawn)
+    logs = fly_experiment_stacked(world, ctrls, ccfg.experiment, rng, cfg.seed)
+    frames = []
+    for name, log in zip(names, logs, strict=True):
+        rows = flight_rows(log, cfg.sim.control_dt, iteration=it, controller=name,
+                           experiment=exp, spawn=spawn, sensor=cfg.sensor.profile)
+        _record_cell(cfg, rows, log, out, f"{stack_rel}/{name}", f"iteration {it} sim={sim} {name} {exp} {spawn}",
+                     ccfg.sim.collision_distance_m)
+        frames.append(rows)
+    rows = pd.concat(frames, ignore_index=True)
+    if key:
+        evalcache.store(cfg.paths.cache_dir(), key, rows, out / stack_rel)
     return rows
 
 
@@ -192,12 +233,9 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
         tcfg = transfer_config(cfg, scfg)
         for exp in cfg.evaluate.experiments:
             for spawn in cfg.evaluate.transfer_spawns:
-                for name in cfg.evaluate.transfer_controllers:
-                    rows = _fly_or_load(tcfg, exp, spawn, name, out, transfer_cell_dir(sim, exp, spawn, name),
-                                        f"iteration {it} sim={sim}")
-                    frames.append(rows.assign(sim=sim, transfer=True))
-                    if on_progress is not None:
-                        on_progress(f"{sim}/{exp}/{spawn}/{name}")
+                frames.append(_fly_transfer(tcfg, sim, exp, spawn, out).assign(sim=sim, transfer=True))
+                if on_progress is not None:
+                    on_progress(f"{sim}/{exp}/{spawn}")
     df = pd.concat(frames, ignore_index=True)
     df.to_parquet(out / "metrics.parquet", index=False)
     own = reduced_rows(df)

@@ -27,9 +27,9 @@ def transfer_config(cfg: I2SLConfig, sim: SimConfig) -> I2SLConfig:
     return dataclasses.replace(cfg, sim=sim, evaluate=ev)
 
 
-def transfer_cell_dir(sim: str, experiment: str, spawn: str, controller: str) -> str:
-    """A transfer cell's directory inside the evaluation directory."""
-    return f"transfer-{sim}/{experiment}-{spawn}-{controller}"
+def transfer_cell_dir(sim: str, experiment: str, spawn: str) -> str:
+    """A transfer cell's directory inside the evaluation directory (one subdirectory per controller)."""
+    return f"transfer-{sim}/{experiment}-{spawn}"
 
 
 def reduced_rows(df: pd.DataFrame) -> pd.DataFrame:
