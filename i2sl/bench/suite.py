@@ -46,6 +46,9 @@ class Plan:
     train_batches: tuple[int, ...] = (32, 1024)
     peer_steps: int = 50
     rotorpy_steps: int = 10
+    # RotorPy behind the world interface (Physics.step): E of a transfer cell (3 controllers x 4 flights) and more
+    rotorpy_eval_e: tuple[int, ...] = (1, 12, 64)
+    rotorpy_eval_steps: int = 10  # control steps timed (10 RK4 steps each)
     repeats: int = 3
     make_all: tuple[str, ...] = ()  # extra make arguments of the timed `make all` (default: the default chain)
     make_all_ovr: tuple[str, ...] = ()  # its OVR (Hydra overrides of every command)
@@ -61,7 +64,7 @@ MAKE_ALL_TINY = ("iteration.episodes=4", "iteration.worlds=4", "experiment.max_d
 QUICK = Plan(world_e=(1, 8), world_s=(2.0, 2.0), big_n=((50, 1, 1.0), (200, 2, 0.5), (1000, 1, 0.3)), dense_n=(),
              collect_e=(8,), collect_episodes=8, collect_duration_s=10.0, learner_episodes=8, paper_jobs=(1,),
              inference_worlds=64, train_rows=3000, train_batches=(32, 256), peer_steps=3, rotorpy_steps=2,
-             repeats=1, make_all=("ITERATIONS=1",), make_all_ovr=MAKE_ALL_TINY)
+             rotorpy_eval_e=(2,), rotorpy_eval_steps=2, repeats=1, make_all=("ITERATIONS=1",), make_all_ovr=MAKE_ALL_TINY)
 
 
 def machine() -> dict:
@@ -161,6 +164,12 @@ def run_bench(out: str | Path = "bench", *, quick: bool = False, log: Callable[[
                           warmup=max(1, plan.peer_steps // 10)) for e in peer_e]
     rows["rotorpy"] = [_peer(peers.measure_rotorpy, vehicles=7 * e, steps=plan.rotorpy_steps, warmup=1)
                        for e in peer_e]
+
+    say("RotorPy evaluation cost (Physics.step as a transfer cell flies it)")
+    from i2sl.bench.backend import measure_engine
+
+    rows["rotorpy_eval"] = [measure_engine("rotorpy", e, control_steps=plan.rotorpy_eval_steps, gust=g)
+                            for e in plan.rotorpy_eval_e for g in (False, True)]
 
     say("make all from scratch (a temporary RUN dir, this venv)")
     rows["make_all"] = [time_make_all(plan.make_all, plan.make_all_ovr, jobs=plan.make_all_jobs)]
