@@ -14,7 +14,7 @@ N ?=
 # ITERATIONS, OVR, SCALE, N and RUN given on the command line reach the chain's make through MAKEFLAGS.
 CHAIN_MAKE = $(MAKE) --no-print-directory -f workflows/iterations.mk I2SL=$(I2SL)
 
-.PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph transfer
+.PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph transfer rotorpy-iteration
 
 # Two jobs by default: evaluation i flies beside iteration i+1's collection and training (2 cores).
 JOBS ?= 2
@@ -64,6 +64,10 @@ report: $(STAMP)
 # The last iteration's controllers on RotorPy, with and without gusts (issue 11; after `make all`).
 transfer: $(STAMP)
 	$(CHAIN_MAKE) transfer
+
+# One more DAgger iteration collected on RotorPy (RP_SIM, RP_EPISODES), aggregated, trained, evaluated.
+rotorpy-iteration: $(STAMP)
+	$(CHAIN_MAKE) rotorpy-iteration
 
 chain-clean:
 	$(CHAIN_MAKE) chain-clean

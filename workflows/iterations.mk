@@ -27,6 +27,7 @@
 #   make all OVR="model=paper"   any Hydra overrides, passed to every command
 #   make graph                   this graph, with the real file names
 #   make transfer                the last iteration on RotorPy (transfer cells, not part of all)
+#   make rotorpy-iteration       one more DAgger iteration collected on RotorPy, then its evaluation
 SHELL       := /bin/bash
 .SHELLFLAGS := -o pipefail -ec
 .DELETE_ON_ERROR:
@@ -81,7 +82,7 @@ define finish
 @sed -n 's/^output: //p' $@.log | tail -n 1 > $@.tmp && test -s $@.tmp && mv -f $@.tmp $@ && rm -f $@.log
 endef
 
-.PHONY: all iteration oracle-zigzag report chain-clean graph transfer
+.PHONY: all iteration oracle-zigzag report chain-clean graph transfer rotorpy-iteration
 
 all: $(RUN)/zigzag.done $(RUN)/report.done
 
@@ -136,6 +137,32 @@ transfer: $(RUN)/transfer.done
 $(RUN)/transfer.done: $(RUN)/iter$(ITERATIONS)/train.done $(call conf_of,$(ITERATIONS)) $(PARAMS)
 	@rm -rf $(RUN)/transfer-iter$(ITERATIONS) $(RUN)/.tmp-transfer-iter$(ITERATIONS)-*
 	$(I2SL) evaluate iteration=$(ITERATIONS) out=$(RUN)/transfer-iter$(ITERATIONS) 'evaluate.controllers=[learned,oracle,inverted]' \
+		'evaluate.transfer=$(TRANSFER)' evaluate.transfer_flights=$(TRANSFER_FLIGHTS) $(CHAIN) $(OVR) | tee $@.log
+	$(finish)
+
+# One more DAgger iteration collected on RotorPy (issue 11, "closing the gap"; not in `make all`):
+# iteration ITERATIONS+1 flies pi = beta pi* + (1 - beta) pi_hat_ITERATIONS on sim=RP_SIM, the expert
+# labels every state, the version (its physics in the manifest) aggregates into the same dataset,
+# the model warm-starts from the last iteration, and the evaluation flies the transfer cells too.
+# It is the chain's next iteration: do not also run `make all ITERATIONS=<that>` on the same RUN.
+RP_SIM      ?= rotorpy
+RP_EPISODES ?= 32
+RP_ITER     := $(shell echo $$(( $(ITERATIONS) + 1 )))
+RP_DIR      := $(RUN)/iter$(RP_ITER)-$(RP_SIM)
+rotorpy-iteration: $(RP_DIR)/evaluate.done
+$(RP_DIR)/collect.done: $(RUN)/iter$(ITERATIONS)/train.done $(RUN)/iter$(ITERATIONS)/aggregate.done $(call conf_of,$(RP_ITER)) $(PARAMS)
+	@mkdir -p $(@D)
+	$(I2SL) collect --resume iteration=$(RP_ITER) sim=$(RP_SIM) iteration.episodes=$(RP_EPISODES) out=$(RP_DIR)/collect $(CHAIN) $(OVR) | tee $@.log
+	$(finish)
+$(RP_DIR)/aggregate.done: $(RP_DIR)/collect.done
+	$(I2SL) aggregate iteration=$(RP_ITER) $(CHAIN) $(OVR) | tee $@.log
+	$(finish)
+$(RP_DIR)/train.done: $(RP_DIR)/aggregate.done
+	$(I2SL) train iteration=$(RP_ITER) $(CHAIN) $(OVR) | tee $@.log
+	$(finish)
+$(RP_DIR)/evaluate.done: $(RP_DIR)/train.done
+	@rm -rf $(RP_DIR)/eval $(RUN)/.tmp-eval-*
+	$(I2SL) evaluate iteration=$(RP_ITER) out=$(RP_DIR)/eval 'evaluate.controllers=[learned,oracle,inverted]' \
 		'evaluate.transfer=$(TRANSFER)' evaluate.transfer_flights=$(TRANSFER_FLIGHTS) $(CHAIN) $(OVR) | tee $@.log
 	$(finish)
 
