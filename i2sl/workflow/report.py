@@ -75,7 +75,10 @@ def run_report(cfg: I2SLConfig, out: Path) -> dict:
         if not p.is_file():
             raise UserError(f"report: {p} is missing (run `i2sl evaluate iteration={i} out={p.parent}`)")
         evals.append(pd.read_parquet(p))
-    transfer = transfer_summary(evals[-1])  # the last evaluation's transfer cells, if it flew any
+    transfer = transfer_summary(evals[-1])  # the last evaluation's transfer cells, if it flew any,
+    beside = Path(f"{cfg.report.evals}{n}").parent / f"transfer-iter{n}" / "metrics.parquet"  # else `make transfer`'s
+    if transfer.empty and beside.is_file():
+        transfer = transfer_summary(pd.read_parquet(beside))
     evals = [reduced_rows(df) for df in evals]
     table = iteration_table(cfg, evals)
     table.to_csv(out / "iterations.csv", index=False)
