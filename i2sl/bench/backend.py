@@ -33,14 +33,16 @@ def measure_engine(engine: str, worlds: int, agents: int = 7, control_steps: int
     state = ph.hover(pos)
     sp = rng.uniform(-1, 1, (worlds, agents, 3))
     state = ph.step(state, sp, rng)  # warm-up (builds the batched vehicle)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for k in range(control_steps):
         state = ph.step(state, np.roll(sp, k, axis=1), rng)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     substeps = int(round(sim.control_dt / sim.rotorpy.dt_s)) if engine == "rotorpy" else sim.substeps
     vs = worlds * agents * substeps * control_steps / wall
     return {"engine": engine, "gust": gust, "worlds": worlds, "agents": agents, "substeps": substeps,
             "control_steps": control_steps, "wall_s": round(wall, 3), "vehicle_steps_per_s": round(vs),
+            # per CPU second of this process: what a loaded shared machine does not distort as much
+            "vehicle_steps_per_cpu_s": round(worlds * agents * substeps * control_steps / max(cpu, 1e-9)),
             "real_time_factor": round(control_steps * sim.control_dt / wall, 2)}  # batch sim-s per wall-s
 
 
