@@ -92,7 +92,8 @@ def table(res: dict) -> str:
     for r in rows.get("rotorpy_eval", []):  # i2sl.bench.backend: the transfer cells' physics
         add(f"RotorPy evaluation (`sim={'rotorpy_gusty' if r['gust'] else 'rotorpy'}`), 7 agents",
             f"E={r['worlds']} ({r['worlds'] * r['agents']} vehicles), Physics.step, {r['substeps']} RK4 steps/control step",
-            f"{_n(r['vehicle_steps_per_s'])} vehicle-steps/s ({_n(r['real_time_factor'])}x real time per batch)")
+            f"{_n(r['vehicle_steps_per_s'])} vehicle-steps/s ({_n(r.get('vehicle_steps_per_cpu_s'))} per CPU-s; "
+            f"{_n(r['real_time_factor'])}x real time per batch)")
     for r in rows.get("make_all", []):  # timed in this run (i2sl.bench.make_all)
         if "wall_s" not in r:
             add("`make all` from scratch", f"`{r['command']}`", f"not measured: {r.get('error')}")
