@@ -14,7 +14,7 @@ N ?=
 # ITERATIONS, OVR, SCALE, N and RUN given on the command line reach the chain's make through MAKEFLAGS.
 CHAIN_MAKE = $(MAKE) --no-print-directory -f workflows/iterations.mk I2SL=$(I2SL)
 
-.PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph experts generalize large
+.PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph experts generalize large transfer rotorpy-iteration
 
 # Two jobs by default: evaluation i flies beside iteration i+1's collection and training (2 cores).
 JOBS ?= 2
@@ -74,6 +74,14 @@ report: $(STAMP)
 EXPERTS ?= olfati_saber vasarhelyi
 experts: $(STAMP)
 	for x in $(EXPERTS); do $(CHAIN_MAKE) -j$(JOBS) all RUN=runs/expert-$$x OVR="flocking=$$x $(OVR)" || exit 1; done
+
+# The last iteration's controllers on RotorPy, with and without gusts (issue 11; after `make all`).
+transfer: $(STAMP)
+	$(CHAIN_MAKE) transfer
+
+# One more DAgger iteration collected on RotorPy (RP_SIM, RP_EPISODES), aggregated, trained, evaluated.
+rotorpy-iteration: $(STAMP)
+	$(CHAIN_MAKE) rotorpy-iteration
 
 chain-clean:
 	$(CHAIN_MAKE) chain-clean
