@@ -14,7 +14,7 @@ N ?=
 # ITERATIONS, OVR, SCALE, N and RUN given on the command line reach the chain's make through MAKEFLAGS.
 CHAIN_MAKE = $(MAKE) --no-print-directory -f workflows/iterations.mk I2SL=$(I2SL)
 
-.PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph
+.PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph specmap
 
 # Two jobs by default: evaluation i flies beside iteration i+1's collection and training (2 cores).
 JOBS ?= 2
@@ -60,6 +60,10 @@ iteration: $(STAMP)
 
 report: $(STAMP)
 	$(CHAIN_MAKE) report
+
+# The sensor-spec map of the chain's last model (runs/chain/specmap/report.md; builds the chain's training first).
+specmap: $(STAMP)
+	$(CHAIN_MAKE) specmap
 
 chain-clean:
 	$(CHAIN_MAKE) chain-clean

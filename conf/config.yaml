@@ -14,4 +14,5 @@ defaults:
   - trainer: default
   - scale: small
   - recipe: default
+  - specmap: default
   - _self_

@@ -69,7 +69,7 @@ endif
 endif
 
 CONF_FILES  := $(sort $(wildcard $(CONF)/*.yaml $(CONF)/*/*.yaml))
-CONF_SHARED := $(filter-out $(CONF)/iteration/%,$(CONF_FILES))
+CONF_SHARED := $(filter-out $(CONF)/iteration/% $(CONF)/specmap/%,$(CONF_FILES))  # the spec map is no chain step
 conf_of      = $(CONF_SHARED) $(CONF)/iteration/$(1).yaml
 LAST        := $(shell n=$(ITERATIONS); m=$(or $(N),0); echo $$(( m > n ? m : n )))
 ITERS       := $(shell seq 1 $(LAST))
@@ -124,6 +124,15 @@ REPORT_INPUTS := $(foreach i,$(shell seq 1 $(ITERATIONS)),$(RUN)/iter$(i)/train.
 $(RUN)/report.done: $(REPORT_INPUTS) $(call conf_of,1) $(PARAMS) $(REPORT_PARAMS)
 	@rm -rf $(RUN)/.tmp-report-*
 	$(I2SL) report report.iterations=$(ITERATIONS) report.evals=$(RUN)/eval-iter out=$(RUN)/report $(CHAIN) $(OVR) | tee $@.log
+	$(finish)
+
+# The sensor-spec map of iteration $(SPECMAP_ITER)'s model (`make specmap`; not part of `all`): specmap/report.md.
+SPECMAP_ITER ?= $(ITERATIONS)
+.PHONY: specmap
+specmap: $(RUN)/specmap.done
+$(RUN)/specmap.done: $(RUN)/iter$(SPECMAP_ITER)/train.done $(call conf_of,$(SPECMAP_ITER)) $(wildcard $(CONF)/specmap/*.yaml) $(PARAMS)
+	@rm -rf $(RUN)/specmap $(RUN)/.tmp-specmap-*
+	$(I2SL) specmap iteration=$(SPECMAP_ITER) out=$(RUN)/specmap $(CHAIN) $(OVR) | tee $@.log
 	$(finish)
 
 # Every stamp with what it depends on, read from make's own rule database (conf files folded).

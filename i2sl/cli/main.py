@@ -279,6 +279,28 @@ def report(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
     run_command("report", overrides, body, show_cfg=show_cfg)
 
 
+@app.command(epilog=config_help())
+def specmap(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
+    """Map range sigma x AoA sigma of the spec radio: learned and inverted against the oracle (heat-maps)."""
+    from i2sl.workflow.artifacts import atomic_dir
+    from i2sl.workflow.specmap import run_specmap
+
+    def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
+        final = out_dir(cfg, run)
+        sm = cfg.specmap
+        cells = len(sm.controllers) * len(sm.range_sigmas) * len(sm.aoa_sigmas_deg)
+        with atomic_dir(final) as tmp, progress_bar(f"specmap iteration {cfg.iteration.index}", cells) as bar:
+            task = bar.add_task("cells", total=cells)
+            r = run_specmap(cfg, config_yaml, tmp, on_progress=lambda _: bar.advance(task))
+        run.add_output("specmap", final)
+        run.log_metrics({"flights": r["flights"], "wall_s": r["wall_s"]})
+        console.print((final / "report.md").read_text(), markup=False, highlight=False)
+        console.print(f"output: {final / 'report.md'}")
+        return r
+
+    run_command("specmap", overrides, body, show_cfg=show_cfg)
+
+
 @app.command()
 def datasets(root: Annotated[Path, typer.Option(help="datasets root")] = Path("datasets"),
              name: Annotated[str | None, typer.Option(help="only this dataset")] = None) -> None:

@@ -101,6 +101,33 @@ class FidelityConfig:
 
 
 @dataclass(kw_only=True)
+class SpecmapConfig:
+    """The sensor-spec map (i2sl specmap): range sigma x AoA sigma of ``sensor.family=spec``."""
+
+    range_sigmas: list[float] = field(default_factory=lambda: [2.0, 5.0, 10.0, 20.0, 40.0])  # range error sigma per column [% of distance; m if sensor.spec.range_model=absolute]
+    aoa_sigmas_deg: list[float] = field(default_factory=lambda: [1.0, 5.0, 10.0, 20.0, 40.0])  # AoA sigma per row, azimuth and elevation [deg]
+    flights: int = 8  # seeded flights per grid cell and controller (the same seeds in every cell)
+    experiment: str = "zigzag"  # leader path: zigzag | square
+    spawn: str = "line"  # spawn kind: line | random
+    controllers: list[str] = field(default_factory=lambda: ["learned", "inverted"])  # mapped (the oracle is the reference)
+    figures: bool = True  # heat-map figures (PNG), one per controller
+
+    def __post_init__(self) -> None:
+        for key, vals in (("specmap.range_sigmas", self.range_sigmas), ("specmap.aoa_sigmas_deg", self.aoa_sigmas_deg)):
+            check(len(vals) >= 1 and len(set(vals)) == len(vals), key, vals, "must list >= 1 distinct values")
+            for v in vals:
+                check(v >= 0, key, v, "must be >= 0")
+        check(self.flights >= 1, "specmap.flights", self.flights, "must be >= 1")
+        check(self.experiment in ("zigzag", "square"), "specmap.experiment", self.experiment,
+              "must be among ('zigzag', 'square')")
+        check(self.spawn in ("line", "random"), "specmap.spawn", self.spawn, "must be among ('line', 'random')")
+        check(len(self.controllers) >= 1, "specmap.controllers", self.controllers, "must name >= 1 controller")
+        for c in self.controllers:
+            check(c in CONTROLLERS and c != "oracle", "specmap.controllers", c,
+                  f"must be among {tuple(x for x in CONTROLLERS if x != 'oracle')} (the oracle is always flown)")
+
+
+@dataclass(kw_only=True)
 class I2SLConfig:
     """Everything one i2sl command needs."""
 
@@ -124,6 +151,7 @@ class I2SLConfig:
     report: ReportConfig = field(default_factory=ReportConfig)
     distill: DistillConfig = field(default_factory=DistillConfig)
     fidelity: FidelityConfig = field(default_factory=FidelityConfig)
+    specmap: SpecmapConfig = field(default_factory=SpecmapConfig)
 
     def __post_init__(self) -> None:
         check(self.controller in CONTROLLERS, "controller", self.controller, f"must be one of {CONTROLLERS}")

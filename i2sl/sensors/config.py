@@ -7,9 +7,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from i2sl.errors import check
+from i2sl.sensors.spec_config import SpecConfig
 
 NOISE_MODELS = ("none", "folded", "gaussian", "correlated")
-FAMILIES = ("wifi", "uwb", "csi")
+FAMILIES = ("wifi", "uwb", "csi", "spec")
 FADING = ("none", "rician")
 OUTSIDE_FOV = ("lost", "wrapped")
 ARRAY_AXES = ("x", "y", "z", "h<deg>")
@@ -183,6 +184,7 @@ class SensorConfig:
     aoa_outlier_max_deg: float = 80.0  # outlier error magnitude, upper bound [deg]
     obstacles: list[list[float]] = field(default_factory=list)  # boxes [xmin, ymin, zmin, xmax, ymax, zmax] [m]
     family: str = "wifi"  # radio family: "wifi" (RSS + AoA), "uwb" (ranging + PDoA), "csi" (CSI + MUSIC)
+    # "spec" (range and AoA errors set directly: sensor.spec)
     shadowing_decorr_m: float = 10.0  # "correlated" noise: Gudmundson decorrelation distance [m]
     fading: str = "none"  # small-scale fading per packet: "none" or "rician"
     rician_k: float = 10.0  # Rician K factor, LOS over scattered power (linear, >= 0; 0 is Rayleigh)
@@ -190,6 +192,7 @@ class SensorConfig:
     rate_hz: float = 0.0  # packets per second per link; 0: exactly one per control step
     uwb: UwbConfig = field(default_factory=UwbConfig)  # used by family=uwb
     csi: CsiConfig = field(default_factory=CsiConfig)  # used by family=csi
+    spec: SpecConfig = field(default_factory=SpecConfig)  # used by family=spec
 
     def __post_init__(self) -> None:
         check(self.frequency_mhz > 0, "sensor.frequency_mhz", self.frequency_mhz, "must be > 0")

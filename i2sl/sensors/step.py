@@ -22,6 +22,7 @@ from i2sl.sensors.channel import (
 )
 from i2sl.sensors.config import SensorConfig
 from i2sl.sensors.csi import csi_readings, init_csi
+from i2sl.sensors.spec import spec_readings
 from i2sl.sensors.uwb import uwb_readings
 from i2sl.sensors.wifi import wifi_readings
 from i2sl.sensors.wireless import RadioModel, blocked_links, sense
@@ -83,6 +84,8 @@ def sense_step(cfg: SensorConfig, radio: RadioModel, pos: np.ndarray, state: Sen
         xyz = [rows_rel[..., c] for c in range(3)]
         if cfg.family == "uwb":
             out = uwb_readings(cfg, radio, xyz, received, rng)
+        elif cfg.family == "spec":
+            out = spec_readings(cfg, radio, xyz, received, rng)
         else:
             nlos = blocked_links(pos, np.asarray(cfg.obstacles, dtype=float)) if cfg.obstacles else None
             out = wifi_readings(cfg, radio, xyz, nlos, rows_shadow, received, rng)

@@ -46,6 +46,8 @@ def radio_model(cfg: SensorConfig) -> RadioModel:
     mean = cfg.noise_sigma_db * np.sqrt(2 / np.pi) if cfg.noise_model == "folded" else 0.0
     if cfg.fading == "rician" and cfg.family == "wifi":
         mean -= rician_mean_db(cfg.rician_k)  # fading in dB has a negative mean (Jensen): add it back
+    if cfg.family == "spec":
+        mean = cfg.spec.rss_offset_db  # the encoding's stated mean loss (i2sl.sensors.spec)
     return RadioModel(p0_dbm=float(p0), n_los=cfg.path_loss_exp, n_nlos=cfg.nlos_path_loss_exp,
                       floor_m=cfg.floor_m, sensitivity_dbm=cfg.sensitivity_dbm, noise_mean_db=float(mean))
 
