@@ -7,7 +7,8 @@
 #   $(RUN)/iter<i>/aggregate.done  E after iteration i        <- iter<i>/collect.done, iter<i-1>/aggregate.done, conf(i), params
 #   $(RUN)/iter<i>/train.done      models/iter<i>/model       <- iter<i>/aggregate.done, iter<i-1>/train.done, conf(i), params
 #   $(RUN)/iter<i>/evaluate.done   eval-iter<i>/summary.json  <- iter<i>/train.done, conf(i), params
-#   $(RUN)/report.done             report/report.md           <- iter<1..n>/{train,evaluate}.done, conf(1), params, report.params
+#   $(RUN)/report.done             report/report.md           <- iter<1..n>/{train,evaluate}.done, conf(1), params, report.params (, specmap.done)
+#   $(RUN)/specmap.done            specmap/report.md          <- iter<n>/train.done, conf(n), conf/specmap, params (`make specmap` only)
 #
 # conf(i) is every YAML file under $(CONF) except the iteration files of other iterations (a coarse
 # superset of what Hydra composes: a group file that is not selected still counts); the report and
@@ -121,7 +122,7 @@ endef
 $(foreach i,$(ITERS),$(eval $(call iteration_rules,$(i),$(call prev,$(i)))))
 
 REPORT_INPUTS := $(foreach i,$(shell seq 1 $(ITERATIONS)),$(RUN)/iter$(i)/train.done $(RUN)/iter$(i)/evaluate.done)
-$(RUN)/report.done: $(REPORT_INPUTS) $(call conf_of,1) $(PARAMS) $(REPORT_PARAMS)
+$(RUN)/report.done: $(REPORT_INPUTS) $(call conf_of,1) $(PARAMS) $(REPORT_PARAMS) $(wildcard $(RUN)/specmap.done)
 	@rm -rf $(RUN)/.tmp-report-*
 	$(I2SL) report report.iterations=$(ITERATIONS) report.evals=$(RUN)/eval-iter out=$(RUN)/report $(CHAIN) $(OVR) | tee $@.log
 	$(finish)

@@ -94,6 +94,13 @@ def run_report(cfg: I2SLConfig, out: Path) -> dict:
             "spawns); the oracle and the baseline rows come from the last iteration's evaluation (same seeds).\n\n"
             + _md(table) + f"\n## Iteration {n} per cell\n\n" + markdown_table(final)
             + "\n![trajectories](trajectories.png)\n\n![distances](distances.png)\n")
+    specmap = Path(cfg.report.evals).parent / "specmap"  # `make specmap` writes it beside the evaluations
+    if (specmap / "report.md").is_file():
+        import shutil
+
+        for png in sorted(specmap.glob("heatmap_*.png")):
+            shutil.copy2(png, out / png.name)
+        text += "\n" + (specmap / "report.md").read_text().replace("\n## ", "\n### ").replace("# Sensor", "## Sensor", 1)
     (out / "report.md").write_text(text)
     return {"iterations": n, "rows": json.loads(table.to_json(orient="records")),
             "final_meets_bar": bool(final[final.controller == "learned"].meets_bar.all())}

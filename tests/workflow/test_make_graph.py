@@ -166,3 +166,22 @@ def test_bad_iterations_is_one_line_and_exit_2(tmp_path: Path) -> None:
     assert res.returncode == 2
     assert "ITERATIONS=zero: must be an integer >= 1" in res.stderr
     assert not chain.run.exists() and not chain.ledger.exists()
+
+
+def test_make_specmap_maps_the_last_model_and_the_next_report_shows_it(killed_and_rerun: dict) -> None:
+    chain = killed_and_rerun["chain"]
+    # a tiny grid in the chain's own conf copy: conf/specmap is no chain step, so nothing else re-runs
+    (chain.conf / "specmap" / "default.yaml").write_text(
+        "range_sigmas: [5.0, 40.0]\naoa_sigmas_deg: [1.0]\nflights: 1\nexperiment: zigzag\nspawn: line\n"
+        "controllers: [learned, inverted]\nfigures: true\n")
+    n = len(chain.records())
+    assert chain.make("-q", "all", check=False).returncode == 0
+    chain.make("specmap")
+    assert [r["command"] for r in chain.records()[n:]] == ["specmap"]
+    assert chain.runs_of("specmap")[0]["config"]["iteration"]["index"] == 2  # the last iteration's model
+    assert (chain.run / "specmap.done").read_text().strip() == str(chain.run / "specmap" / "report.md")
+    assert (chain.run / "specmap" / "heatmap_learned.png").is_file()
+    chain.make("all")  # the report is older than the map: it is made again, and shows it
+    assert [r["command"] for r in chain.records()[n:]] == ["specmap", "report"]
+    assert "## Sensor-spec map" in (chain.run / "report" / "report.md").read_text()
+    assert (chain.run / "report" / "heatmap_inverted.png").is_file()
