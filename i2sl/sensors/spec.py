@@ -15,10 +15,15 @@ from i2sl.sensors.config import SensorConfig
 from i2sl.sensors.wireless import RadioModel, pack
 
 
-def noisy_range_m(cfg: SensorConfig, dist: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Measured range d_hat [m] of true distances ``dist`` (...) [m], by ``cfg.spec.range_model``."""
+def noisy_range_m(cfg: SensorConfig, dist: np.ndarray, rng: np.random.Generator,
+                  w: np.ndarray | None = None) -> np.ndarray:
+    """Measured range d_hat [m] of true distances ``dist`` (...) [m], by ``cfg.spec.range_model``.
+
+    ``w`` (...) is the standard-normal error of each link (correlated: from the sensor state), or
+    None for a fresh i.i.d. draw.
+    """
     s = cfg.spec
-    w = rng.standard_normal(dist.shape)
+    w = rng.standard_normal(dist.shape) if w is None else w
     if s.range_model == "lognormal":
         return dist * np.exp(w * (s.range_sigma_pct / 100.0))
     if s.range_model == "gaussian":
@@ -27,7 +32,7 @@ def noisy_range_m(cfg: SensorConfig, dist: np.ndarray, rng: np.random.Generator)
 
 
 def spec_readings(cfg: SensorConfig, radio: RadioModel, rel: list[np.ndarray], received: np.ndarray,
-                  rng: np.random.Generator) -> np.ndarray:
+                  rng: np.random.Generator, range_w: np.ndarray | None = None) -> np.ndarray:
     """Readings (..., 4) float32 of links with relative positions ``rel`` = [x, y, z], each (...) [m].
 
     Args:
@@ -36,12 +41,14 @@ def spec_readings(cfg: SensorConfig, radio: RadioModel, rel: list[np.ndarray], r
         rel: link vectors p_j - p_i, three arrays (...) [m].
         received: (...) bool, a packet arrived this step (False for own entries).
         rng: generator of the range and angle errors.
+        range_w: (...) standard-normal range errors carried by the sensor state (``spec.decorr_m`` > 0),
+            or None (i.i.d.).
     """
     s = cfg.spec
     x, y, z = rel
     shape = x.shape
     dist = np.sqrt(x * x + y * y + z * z)
-    d_hat = noisy_range_m(cfg, dist, rng)
+    d_hat = noisy_range_m(cfg, dist, rng, range_w)
     # the encoding radio's mean reading at d_hat: invert_range_m adds noise_mean_db back
     rss = radio.p0_dbm - 10.0 * radio.n_los * np.log10(np.maximum(d_hat, radio.floor_m)) - radio.noise_mean_db
     az = np.arctan2(y, x) + rng.standard_normal(shape) * np.radians(s.az_sigma_deg)

@@ -24,7 +24,10 @@ class SpecConfig:
     - ``absolute``: d_hat = d + ``range_sigma_m`` w (UWB-like two-way ranging).
 
     Angles: azimuth + N(0, ``az_sigma_deg``) wrapped to [0, 2 pi), elevation + N(0,
-    ``el_sigma_deg``) clipped to +-90 deg. Errors are i.i.d. per reading.
+    ``el_sigma_deg``) clipped to +-90 deg. Angle errors are i.i.d. per reading; the range's w is
+    i.i.d. too, or with ``decorr_m`` > 0 correlated over each link's relative displacement as
+    Gudmundson's shadowing (AR(1), rho = exp(-delta / decorr_m), one w per unordered pair, so a
+    hovering pair keeps its range error: what RSS ranging under shadowing does).
 
     The range rides in the RSS channel as the encoding radio's mean reading at d_hat,
     P_0 - 10 n log10(max(d_hat, floor)) - ``rss_offset_db`` (n, floor, P_0 from the sensor
@@ -40,6 +43,7 @@ class SpecConfig:
     az_sigma_deg: float = 5.0  # azimuth error sigma [deg]
     el_sigma_deg: float = 5.0  # elevation error sigma [deg]
     rss_offset_db: float = 0.0  # mean loss subtracted from the encoded RSS, added back on inversion [dB]
+    decorr_m: float = 0.0  # range error decorrelation distance over the link's displacement [m] (0: i.i.d.)
 
     def __post_init__(self) -> None:
         check(self.range_model in RANGE_MODELS, "sensor.spec.range_model", self.range_model,
@@ -48,7 +52,13 @@ class SpecConfig:
         check(self.range_sigma_m >= 0, "sensor.spec.range_sigma_m", self.range_sigma_m, "must be >= 0")
         check(self.az_sigma_deg >= 0, "sensor.spec.az_sigma_deg", self.az_sigma_deg, "must be >= 0")
         check(self.el_sigma_deg >= 0, "sensor.spec.el_sigma_deg", self.el_sigma_deg, "must be >= 0")
+        check(self.decorr_m >= 0, "sensor.spec.decorr_m", self.decorr_m, "must be >= 0 (0: i.i.d.)")
         check(self.rss_offset_db >= 0, "sensor.spec.rss_offset_db", self.rss_offset_db, "must be >= 0")
+
+    @property
+    def correlated(self) -> bool:
+        """Whether the range error is carried across steps (``decorr_m`` > 0)."""
+        return self.decorr_m > 0
 
     @property
     def range_unit(self) -> str:

@@ -34,6 +34,8 @@ def init_state(cfg: SensorConfig, pos: np.ndarray, rng: np.random.Generator) -> 
     e, n, _ = pos.shape
     rel = link_geometry(pos)
     sigma = cfg.noise_sigma_db if cfg.noise_model == "correlated" else 0.0
+    if cfg.family == "spec":  # the spec radio's correlated range error: unit normals in the shadowing slot
+        sigma = 1.0 if cfg.spec.correlated else 0.0
     shadow = sigma * symmetric_normal((e, n, n), rng)
     clock = rng.random((e, n - 1, n))
     if cfg.family != "csi":
@@ -66,7 +68,10 @@ def sense_step(cfg: SensorConfig, radio: RadioModel, pos: np.ndarray, state: Sen
     else:
         rel = link_geometry(pos)
         shadow = state.shadow_db
-        if cfg.noise_model == "correlated" and cfg.noise_sigma_db > 0:
+        if cfg.family == "spec":
+            if cfg.spec.correlated:
+                shadow = shadowing_step(shadow, state.rel, rel, 1.0, cfg.spec.decorr_m, rng)
+        elif cfg.noise_model == "correlated" and cfg.noise_sigma_db > 0:
             shadow = shadowing_step(shadow, state.rel, rel, cfg.noise_sigma_db, cfg.shadowing_decorr_m, rng)
     e, n, _ = pos.shape
     f = n - 1
@@ -85,7 +90,7 @@ def sense_step(cfg: SensorConfig, radio: RadioModel, pos: np.ndarray, state: Sen
         if cfg.family == "uwb":
             out = uwb_readings(cfg, radio, xyz, received, rng)
         elif cfg.family == "spec":
-            out = spec_readings(cfg, radio, xyz, received, rng)
+            out = spec_readings(cfg, radio, xyz, received, rng, shadow[:, 1:] if cfg.spec.correlated else None)
         else:
             nlos = blocked_links(pos, np.asarray(cfg.obstacles, dtype=float)) if cfg.obstacles else None
             out = wifi_readings(cfg, radio, xyz, nlos, rows_shadow, received, rng)

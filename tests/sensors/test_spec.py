@@ -105,3 +105,26 @@ def test_negative_sigma_is_refused(key):
 
     with pytest.raises(ConfigError, match=f"sensor.spec.{key}=-1.0: must be >= 0"):
         SpecConfig(**{key: -1.0})
+
+
+def test_correlated_range_error_is_kept_while_hovering_and_decays_with_displacement():
+    cfg = _spec(range_sigma_pct=20.0, az_sigma_deg=3.0, el_sigma_deg=3.0, decorr_m=10.0)
+    radio = radio_model(cfg)
+    rng = np.random.default_rng(5)
+    pos = _swarm(N, rng)
+    d0 = np.linalg.norm(pos[:, 0] - pos[:, 1], axis=-1)
+
+    def log_ratio(r, d):
+        return np.log(invert_range_m(radio, r[:, 0, 0, RSS].astype(float)) / d)
+
+    r0, st = sense_step(cfg, radio, pos, None, 0.1, rng)
+    r1, st = sense_step(cfg, radio, pos, st, 0.1, rng)  # hovering: the same range error, new angle errors
+    np.testing.assert_allclose(log_ratio(r1, d0), log_ratio(r0, d0), atol=1e-5)
+    assert (r1[:, 0, 0, AZ] != r0[:, 0, 0, AZ]).mean() > 0.99
+    moved = pos.copy()
+    moved[:, 1, 0] += 5.0  # follower 1 moves 5 m: its link to the leader decorrelates by exp(-5 / 10)
+    r2, _ = sense_step(cfg, radio, moved, st, 0.1, rng)
+    a = log_ratio(r1, d0) / 0.2
+    b = log_ratio(r2, np.linalg.norm(moved[:, 0] - moved[:, 1], axis=-1)) / 0.2
+    assert a.std() == pytest.approx(1.0, rel=TOL) and b.std() == pytest.approx(1.0, rel=TOL)  # stationary sigma
+    assert np.corrcoef(a, b)[0, 1] == pytest.approx(np.exp(-0.5), abs=0.03)  # SE of r at N = 20,000: 0.004
