@@ -94,7 +94,9 @@ def report_markdown(cfg: I2SLConfig, cells: pd.DataFrame, oracle: pd.DataFrame, 
     unit = base.spec.range_unit
     text = (f"# Sensor-spec map: iteration {cfg.iteration.index}, {sm.experiment} from the {sm.spawn} spawn\n\n"
             f"Each cell: {sm.flights} flights under `sensor.family=spec` ({base.spec.range_model} range error, "
-            f"AoA σ on azimuth and elevation, i.i.d. per reading; range encoded as `{base.profile}`'s RSS: "
+            + (f"correlated over {base.spec.decorr_m:g} m of link displacement" if base.spec.correlated
+               else "i.i.d. per reading")
+            + f"; AoA σ on azimuth and elevation, i.i.d.; range encoded as `{base.profile}`'s RSS: "
             f"n = {base.path_loss_exp:g}, floor {base.floor_m:g} m), the same seeds in every cell. "
             "Entry: flights with a collision (the leader included) / flights, then median d_min against the "
             f"oracle's ({oracle.d_min.median():.2f} m on the same seeds; its collision flights: "
@@ -156,7 +158,7 @@ def run_specmap(cfg: I2SLConfig, config_yaml: str, out: Path,
 
         for name in sm.controllers:
             plot_specmap(out / f"heatmap_{name}.png", cells[cells.controller == name], unit=base.spec.range_unit,
-                         title=f"{name}, iteration {it}: {sm.flights} {sm.experiment} flights per cell")
+                         title=f"{name}, iteration {it}: {sm.flights} {sm.experiment} flights per cell, {sm.spawn} spawn")
     wall = time.perf_counter() - t0
     (out / "report.md").write_text(report_markdown(cfg, cells, oracle, base, wall))
     (out / "config.yaml").write_text(config_yaml)

@@ -174,8 +174,9 @@ def test_make_specmap_maps_the_last_model_and_the_next_report_shows_it(killed_an
     (chain.conf / "specmap" / "default.yaml").write_text(
         "range_sigmas: [5.0, 40.0]\naoa_sigmas_deg: [1.0]\nflights: 1\nexperiment: zigzag\nspawn: line\n"
         "controllers: [learned, inverted]\nfigures: true\n")
-    n = len(chain.records())
+    chain.make("-t", "all")  # the dry runs above rewrote the params files: declare the chain up to date again
     assert chain.make("-q", "all", check=False).returncode == 0
+    n = len(chain.records())
     chain.make("specmap")
     assert [r["command"] for r in chain.records()[n:]] == ["specmap"]
     assert chain.runs_of("specmap")[0]["config"]["iteration"]["index"] == 2  # the last iteration's model
