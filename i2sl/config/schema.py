@@ -108,7 +108,8 @@ class SpecmapConfig:
     aoa_sigmas_deg: list[float] = field(default_factory=lambda: [1.0, 5.0, 10.0, 20.0, 40.0])  # AoA sigma per row, azimuth and elevation [deg]
     flights: int = 8  # seeded flights per grid cell and controller (the same seeds in every cell)
     experiment: str = "zigzag"  # leader path: zigzag | square
-    spawn: str = "line"  # spawn kind: line | random
+    spawn: str = "random"  # spawn kind: line | random (the line's 1 m start spacing caps every d_min at the oracle's)
+    decorr_m: float = 10.0  # range error decorrelation distance of the mapped radio [m] (as sensor=realistic's shadowing; 0: i.i.d.)
     controllers: list[str] = field(default_factory=lambda: ["learned", "inverted"])  # mapped (the oracle is the reference)
     figures: bool = True  # heat-map figures (PNG), one per controller
 
@@ -118,6 +119,7 @@ class SpecmapConfig:
             for v in vals:
                 check(v >= 0, key, v, "must be >= 0")
         check(self.flights >= 1, "specmap.flights", self.flights, "must be >= 1")
+        check(self.decorr_m >= 0, "specmap.decorr_m", self.decorr_m, "must be >= 0 (0: i.i.d.)")
         check(self.experiment in ("zigzag", "square"), "specmap.experiment", self.experiment,
               "must be among ('zigzag', 'square')")
         check(self.spawn in ("line", "random"), "specmap.spawn", self.spawn, "must be among ('line', 'random')")

@@ -126,6 +126,7 @@ def run_specmap(cfg: I2SLConfig, config_yaml: str, out: Path,
     sm = cfg.specmap
     it = cfg.iteration.index
     base = spec_sensor(cfg.sensor)
+    base = dataclasses.replace(base, spec=dataclasses.replace(base.spec, decorr_m=sm.decorr_m))
     ecfg = dataclasses.replace(cfg, evaluate=dataclasses.replace(cfg.evaluate, flights=sm.flights, rrd=False,
                                                                  figures=False))
     ccfg = dataclasses.replace(cell_config(ecfg, sm.experiment, sm.spawn), sensor=base)

@@ -28,7 +28,7 @@ def test_tiny_grid_writes_every_output(tmp_path, random_model, monkeypatch):
     out = tmp_path / "map"
     res = CliRunner().invoke(app, ["specmap", "iteration=1", f"paths.models={random_model}", f"out={out}",
                                    "specmap.range_sigmas=[5,40]", "specmap.aoa_sigmas_deg=[1,30]",
-                                   "specmap.flights=2", "experiment.max_duration_s=6"])
+                                   "specmap.flights=2", "specmap.spawn=line", "experiment.max_duration_s=6"])
     assert res.exit_code == 0, res.output
     for name in ("flights.parquet", "cells.parquet", "report.md", "summary.json", "config.yaml",
                  "heatmap_learned.png", "heatmap_inverted.png"):
