@@ -16,4 +16,5 @@ defaults:
   - recipe: default
   - faults: none
   - generalize: default
+  - specmap: default
   - _self_

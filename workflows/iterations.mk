@@ -7,7 +7,8 @@
 #   $(RUN)/iter<i>/aggregate.done  E after iteration i        <- iter<i>/collect.done, iter<i-1>/aggregate.done, conf(i), params
 #   $(RUN)/iter<i>/train.done      models/iter<i>/model       <- iter<i>/aggregate.done, iter<i-1>/train.done, conf(i), params
 #   $(RUN)/iter<i>/evaluate.done   eval-iter<i>/summary.json  <- iter<i>/train.done, conf(i), params
-#   $(RUN)/report.done             report/report.md           <- iter<1..n>/{train,evaluate}.done, conf(1), params, report.params
+#   $(RUN)/report.done             report/report.md           <- iter<1..n>/{train,evaluate}.done, conf(1), params, report.params (, specmap.done)
+#   $(RUN)/specmap.done            specmap/report.md          <- iter<n>/train.done, conf(n), conf/specmap, params (`make specmap` only)
 #
 # conf(i) is every YAML file under $(CONF) except the iteration files of other iterations (a coarse
 # superset of what Hydra composes: a group file that is not selected still counts); the report and
@@ -71,7 +72,7 @@ endif
 endif
 
 CONF_FILES  := $(sort $(wildcard $(CONF)/*.yaml $(CONF)/*/*.yaml))
-CONF_SHARED := $(filter-out $(CONF)/iteration/%,$(CONF_FILES))
+CONF_SHARED := $(filter-out $(CONF)/iteration/% $(CONF)/specmap/% $(CONF)/generalize/%,$(CONF_FILES))  # the spec map and the generalisation table are no chain steps
 conf_of      = $(CONF_SHARED) $(CONF)/iteration/$(1).yaml
 LAST        := $(shell n=$(ITERATIONS); m=$(or $(N),0); echo $$(( m > n ? m : n )))
 ITERS       := $(shell seq 1 $(LAST))
@@ -123,7 +124,7 @@ endef
 $(foreach i,$(ITERS),$(eval $(call iteration_rules,$(i),$(call prev,$(i)))))
 
 REPORT_INPUTS := $(foreach i,$(shell seq 1 $(ITERATIONS)),$(RUN)/iter$(i)/train.done $(RUN)/iter$(i)/evaluate.done)
-$(RUN)/report.done: $(REPORT_INPUTS) $(call conf_of,1) $(PARAMS) $(REPORT_PARAMS)
+$(RUN)/report.done: $(REPORT_INPUTS) $(call conf_of,1) $(PARAMS) $(REPORT_PARAMS) $(wildcard $(RUN)/specmap.done)
 	@rm -rf $(RUN)/.tmp-report-*
 	$(I2SL) report report.iterations=$(ITERATIONS) report.evals=$(RUN)/eval-iter out=$(RUN)/report $(CHAIN) $(OVR) | tee $@.log
 	$(finish)
@@ -164,6 +165,15 @@ $(RP_DIR)/evaluate.done: $(RP_DIR)/train.done
 	@rm -rf $(RP_DIR)/eval $(RUN)/.tmp-eval-*
 	$(I2SL) evaluate iteration=$(RP_ITER) out=$(RP_DIR)/eval 'evaluate.controllers=[learned,oracle,inverted]' \
 		'evaluate.transfer=$(TRANSFER)' evaluate.transfer_flights=$(TRANSFER_FLIGHTS) $(CHAIN) $(OVR) | tee $@.log
+	$(finish)
+
+# The sensor-spec map of iteration $(SPECMAP_ITER)'s model (`make specmap`; not part of `all`): specmap/report.md.
+SPECMAP_ITER ?= $(ITERATIONS)
+.PHONY: specmap
+specmap: $(RUN)/specmap.done
+$(RUN)/specmap.done: $(RUN)/iter$(SPECMAP_ITER)/train.done $(call conf_of,$(SPECMAP_ITER)) $(wildcard $(CONF)/specmap/*.yaml) $(PARAMS)
+	@rm -rf $(RUN)/specmap $(RUN)/.tmp-specmap-*
+	$(I2SL) specmap iteration=$(SPECMAP_ITER) out=$(RUN)/specmap $(CHAIN) $(OVR) | tee $@.log
 	$(finish)
 
 # Every stamp with what it depends on, read from make's own rule database (conf files folded).

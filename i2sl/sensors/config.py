@@ -7,9 +7,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from i2sl.errors import check
+from i2sl.sensors.spec_config import SpecConfig
 
 NOISE_MODELS = ("none", "folded", "gaussian", "correlated")
-FAMILIES = ("wifi", "uwb", "csi")
+FAMILIES = ("wifi", "uwb", "csi", "spec")
 FADING = ("none", "rician")
 OUTSIDE_FOV = ("lost", "wrapped")
 ARRAY_AXES = ("x", "y", "z", "h<deg>")
@@ -183,6 +184,7 @@ class SensorConfig:
     aoa_outlier_max_deg: float = 80.0  # outlier error magnitude, upper bound [deg]
     obstacles: list[list[float]] = field(default_factory=list)  # boxes [xmin, ymin, zmin, xmax, ymax, zmax] [m]
     family: str = "wifi"  # radio family: "wifi" (RSS + AoA), "uwb" (ranging + PDoA), "csi" (CSI + MUSIC)
+    # "spec" (range and AoA errors set directly: sensor.spec)
     shadowing_decorr_m: float = 10.0  # "correlated" noise: Gudmundson decorrelation distance [m]
     fading: str = "none"  # small-scale fading per packet: "none" or "rician"
     rician_k: float = 10.0  # Rician K factor, LOS over scattered power (linear, >= 0; 0 is Rayleigh)
@@ -192,6 +194,7 @@ class SensorConfig:
     csi: CsiConfig = field(default_factory=CsiConfig)  # used by family=csi
     k_strongest: int = 0  # a sensor-only follower keeps the leader and its k strongest follower readings (RSS) per step (0: all)
     hear_nearest: int = 32  # under flocking.max_neighbours with k_strongest: followers each receiver hears, nearest first
+    spec: SpecConfig = field(default_factory=SpecConfig)  # used by family=spec
 
     def __post_init__(self) -> None:
         check(self.frequency_mhz > 0, "sensor.frequency_mhz", self.frequency_mhz, "must be > 0")
