@@ -17,7 +17,7 @@ from i2sl.rollout.world import World
 from i2sl.sensors.config import SensorConfig
 from i2sl.sim.config import SimConfig, SwarmConfig
 
-FAULT_S = 12.0  # early, so the flights stay short
+FAULT_S = 14.0  # early, so the flights stay short (every follower is moving by then)
 
 
 def _world(faults: FaultsConfig | None = None, followers: int = 4, leader: LeaderConfig | None = None,
