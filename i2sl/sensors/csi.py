@@ -112,11 +112,15 @@ def csi_readings(cfg: SensorConfig, radio: RadioModel, pos: np.ndarray, lost: np
     noise = np.maximum(10 ** (c.noise_floor_dbm / 10), p_los * 10 ** (-c.max_snr_db / 10))  # per entry [mW]
     shape = (e, f, n, len(c.arrays), c.packets, c.antennas, sc.size)
     psi = np.exp(2j * np.pi * rng.random((e, f, n, 1, c.packets, 1, 1)))
-    w = (rng.standard_normal(shape) + 1j * rng.standard_normal(shape)) * np.sqrt(noise / 2)[..., None, None, None, None]
-    h = clean[:, :, :, :, None] * psi + w  # (E, F, N, A, P, M, K)
+    # complex64 from here on (the same float64 draws): its 6e-8 relative rounding is far below the >= -30 dB noise
+    h = np.empty(shape, dtype=np.complex64)  # (E, F, N, A, P, M, K)
+    h.real = rng.standard_normal(shape)
+    h.imag = rng.standard_normal(shape)
+    h *= np.sqrt(noise / 2).astype(np.float32)[..., None, None, None, None]
+    h += (clean[:, :, :, :, None] * psi).astype(np.complex64)
     got = rng.random((e, f, n, c.packets)) >= cfg.packet_loss  # (E, F, N, P)
     cnt = got.sum(axis=-1)
-    power = (np.abs(h) ** 2).mean(axis=(3, 5, 6))  # (E, F, N, P)
+    power = (h.real ** 2 + h.imag ** 2).mean(axis=(3, 5, 6), dtype=np.float64)  # (E, F, N, P)
     rss = 10 * np.log10(np.maximum((power * got).sum(-1) / np.maximum(cnt, 1), 1e-30))
     valid = (cnt > 0) & ~lost & (rss >= cfg.sensitivity_dbm)
     s_hat = np.zeros((e, f, n, len(c.arrays)))
@@ -132,10 +136,9 @@ def _direction_cosines(cfg: SensorConfig, h: np.ndarray, got: np.ndarray) -> np.
     """(L, A) direction cosine of the direct path per array, from CSI (L, A, P, M, K) and packets (L, P)."""
     c = cfg.csi
     nl, a, p, mm, k = h.shape
+    h = h * got[:, None, :, None, None].astype(h.real.dtype)  # a lost packet adds no columns (0/1 weights)
     x = smooth(h.reshape(nl * a, p, mm, k), c.smooth_antennas, c.smooth_subcarriers)  # (L A, m, C)
-    per = x.shape[2] // p
-    wts = np.repeat(np.repeat(got, a, axis=0), per, axis=1).astype(float)  # (L A, C)
-    es = signal_subspace(x, wts, c.paths)
+    es = signal_subspace(x, None, c.paths)
     theta = np.radians(np.arange(-90.0, 90.0 + 1e-9, c.aoa_step_deg))
     sc = c.subcarrier_list
     df = (sc[1] - sc[0]) * c.subcarrier_spacing_khz * 1e3

@@ -15,6 +15,7 @@ a step run as one ``np.linalg.eigh`` over a stacked (links, m, m) array.
 from __future__ import annotations
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 
 def smooth(csi: np.ndarray, ma: int, mk: int) -> np.ndarray:
@@ -29,32 +30,56 @@ def smooth(csi: np.ndarray, ma: int, mk: int) -> np.ndarray:
         (L, ma mk, P (M - ma + 1)(K - mk + 1)) complex; row a mk + k, column (packet, shifts).
     """
     nl, p, m, k = csi.shape
-    sa, sk = m - ma + 1, k - mk + 1
-    ia = np.arange(ma)[:, None, None, None] + np.arange(sa)[None, None, :, None]  # (ma, 1, Sa, 1)
-    ik = np.arange(mk)[None, :, None, None] + np.arange(sk)[None, None, None, :]  # (1, mk, 1, Sk)
-    x = csi[:, :, ia, ik]  # (L, P, ma, mk, Sa, Sk)
-    x = x.reshape(nl, p, ma * mk, sa * sk)
-    return np.moveaxis(x, 1, 2).reshape(nl, ma * mk, p * sa * sk)
+    win = sliding_window_view(csi, (ma, mk), axis=(2, 3))  # (L, P, Sa, Sk, ma, mk), a view (no copy)
+    return np.ascontiguousarray(win.transpose(0, 4, 5, 1, 2, 3)).reshape(nl, ma * mk, -1)
 
 
-def signal_subspace(x: np.ndarray, weights: np.ndarray, paths: int, power_iterations: int = 30) -> np.ndarray:
-    """(L, m, paths) orthonormal signal eigenvectors of the covariance of x (L, m, C), columns weighted (L, C).
+def signal_subspace(x: np.ndarray, weights: np.ndarray | None, paths: int, power_iterations: int = 30,
+                    tol: float = 1e-5) -> np.ndarray:
+    """(L, m, paths) orthonormal signal eigenvectors of the covariance of x (L, m, C), columns weighted (L, C)
+    (None: all 1; a column of zeros is a weight 0).
 
-    One batched ``np.linalg.eigh`` over the (L, m, m) covariances; for a single path the top
-    eigenvector comes from batched power iteration instead (the same vector up to phase, 5x
-    cheaper; tests compare the two), started from the covariance's strongest column.
+    The covariance R = X W X^H is the small (m x m) Hermitian form (m = 30 rows against C = 96
+    columns for SpotFi's defaults), one batched GEMM in x's precision (complex64 from the CSI
+    profile), left unnormalised (eigenvectors do not depend on scale). Then one batched
+    ``np.linalg.eigh``; for a single path the top eigenvector comes from batched power iteration
+    instead (the same vector up to phase; tests compare the two), started from the covariance's
+    strongest column and run on each link until its iterate turns by less than ``tol`` [rad] per
+    iteration (at most ``power_iterations``).
     """
-    xw = x * weights[:, None, :]
-    r = xw @ np.conj(np.swapaxes(x, 1, 2)) / np.maximum(weights.sum(axis=1), 1.0)[:, None, None]  # (L, m, m)
+    xw = x if weights is None else x * weights.astype(x.real.dtype)[:, None, :]
+    r = xw @ np.swapaxes(np.conj(x), 1, 2)  # (L, m, m), one batched GEMM
     if paths == 1 and power_iterations > 0:
-        col = np.argmax((np.abs(r) ** 2).sum(axis=1), axis=1)  # (L,)
-        v = r[np.arange(r.shape[0]), :, col][:, :, None]  # (L, m, 1)
-        for _ in range(power_iterations):
-            v = r @ v
-            v /= np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)
-        return v
+        return _top_eigenvector(r, power_iterations, tol)
     _, vec = np.linalg.eigh(r)  # ascending eigenvalues, one batched call
     return vec[:, :, -paths:]
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    """v (L, m, 1) scaled to unit norm per link."""
+    return v / np.maximum(np.sqrt((v.real ** 2 + v.imag ** 2).sum(axis=1, keepdims=True)), np.finfo(v.real.dtype).tiny)
+
+
+def _top_eigenvector(r: np.ndarray, iterations: int, tol: float, block: int = 4) -> np.ndarray:
+    """(L, m, 1) top eigenvector of each Hermitian r (L, m, m) by power iteration, in blocks of
+    ``block`` iterations; a link leaves the batch once its last iterate turned by < tol [rad]
+    (the angle between successive unit iterates after aligning their phase)."""
+    col = np.argmax((np.abs(r) ** 2).sum(axis=1), axis=1)  # (L,)
+    v = _unit(r[np.arange(r.shape[0]), :, col][:, :, None])  # (L, m, 1)
+    out = v.copy()
+    active = np.arange(r.shape[0])
+    done = 0
+    while done < iterations and active.size:
+        for _ in range(min(block, iterations - done)):
+            prev, v = v, _unit(r @ v)
+        done += block
+        out[active] = v
+        c = np.sum(np.conj(prev) * v, axis=1, keepdims=True)  # (La, 1, 1)
+        turn = np.linalg.norm(v - prev * (c / np.maximum(np.abs(c), np.finfo(c.real.dtype).tiny)), axis=(1, 2))
+        keep = turn >= tol
+        if not keep.all():
+            active, r, v = active[keep], r[keep], v[keep]
+    return out
 
 
 def music_spectrum(es: np.ndarray, ma: int, mk: int, spacing: float, df_hz: float, sin_grid: np.ndarray,
