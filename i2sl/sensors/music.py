@@ -45,7 +45,7 @@ def signal_subspace(x: np.ndarray, weights: np.ndarray | None, paths: int, power
     ``np.linalg.eigh``; for a single path the top eigenvector comes from batched power iteration
     instead (the same vector up to phase; tests compare the two), started from the covariance's
     strongest column and run on each link until its iterate turns by less than ``tol`` [rad] per
-    iteration (at most ``power_iterations``).
+    iteration (at most ``power_iterations``, then ``eigh`` for the links still turning).
     """
     xw = x if weights is None else x * weights.astype(x.real.dtype)[:, None, :]
     r = xw @ np.swapaxes(np.conj(x), 1, 2)  # (L, m, m), one batched GEMM
@@ -63,7 +63,8 @@ def _unit(v: np.ndarray) -> np.ndarray:
 def _top_eigenvector(r: np.ndarray, iterations: int, tol: float, block: int = 4) -> np.ndarray:
     """(L, m, 1) top eigenvector of each Hermitian r (L, m, m) by power iteration, in blocks of
     ``block`` iterations; a link leaves the batch once its last iterate turned by < tol [rad]
-    (the angle between successive unit iterates after aligning their phase)."""
+    (the angle between successive unit iterates after aligning their phase). The few links still
+    turning after ``iterations`` (second eigenvalue close to the first) get ``np.linalg.eigh``."""
     col = np.argmax((np.abs(r) ** 2).sum(axis=1), axis=1)  # (L,)
     v = _unit(r[np.arange(r.shape[0]), :, col][:, :, None])  # (L, m, 1)
     out = v.copy()
@@ -79,6 +80,8 @@ def _top_eigenvector(r: np.ndarray, iterations: int, tol: float, block: int = 4)
         keep = turn >= tol
         if not keep.all():
             active, r, v = active[keep], r[keep], v[keep]
+    if active.size:  # not converged within the cap (lambda_2 close to lambda_1): the exact vector
+        out[active] = np.linalg.eigh(r)[1][:, :, -1:]
     return out
 
 

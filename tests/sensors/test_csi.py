@@ -113,3 +113,63 @@ def test_csi_aoa_error_with_phase_offsets_is_spotfi_like():
 def test_subcarrier_parsing():
     assert parse_subcarriers("-58:4:58") == list(range(-58, 59, 4)) and len(parse_subcarriers("-58:4:58")) == 30
     assert parse_subcarriers("-28:2:-2,-1,1:2:27,28") == [*range(-28, -1, 2), -1, *range(1, 28, 2), 28]
+
+
+def _noisy_multipath(n, rng, snr_db=30.0):
+    """(n, 3, M, K) CSI: 3 packets of a direct path, a ground-like echo and a weak scatterer on
+    per-chain phase offsets, with complex noise at snr_db below the direct path."""
+    hs = []
+    for _ in range(n):
+        paths = [(rng.uniform(-80, 80), rng.uniform(10e-9, 60e-9), 1.0),
+                 (rng.uniform(-80, 80), rng.uniform(60e-9, 200e-9), 0.6 * np.exp(2j * np.pi * rng.random())),
+                 (rng.uniform(-80, 80), rng.uniform(0, 4e-7), 0.3 * np.exp(2j * np.pi * rng.random()))]
+        h = _csi(paths, beta=(0.0, *rng.normal(0, 0.5, 2)))[0, 0]
+        hs.append(np.stack([h * np.exp(2j * np.pi * rng.random()) for _ in range(3)]))
+    h = np.stack(hs)
+    s = 10 ** (-snr_db / 20) / np.sqrt(2)
+    return h + s * (rng.standard_normal(h.shape) + 1j * rng.standard_normal(h.shape))
+
+
+def test_complex64_music_gives_the_float64_eigh_direction():
+    """The profile runs smoothing, covariance and power iteration in complex64: the direction
+    cosine must match complex128 with a full eigendecomposition (sub-degree differences would
+    shift the AoA error distribution)."""
+    rng = np.random.default_rng(3)
+    h = _noisy_multipath(200, rng)
+    tof = np.arange(0.0, 400e-9, 10e-9)
+    x64, x128 = smooth(h.astype(np.complex64), 2, 15), smooth(h, 2, 15)
+    a = signal_subspace(x64, None, 1)
+    b = signal_subspace(x128, np.ones(x128.shape[::2]), 1, power_iterations=0)
+    assert a.dtype == np.complex64 and b.dtype == np.complex128
+    overlap = np.abs(np.einsum("lm,lm->l", np.conj(a[..., 0]), b[..., 0]))
+    assert np.all(overlap > 1 - 1e-5)
+    sa, sb = two_antenna_peak(a, 15, 0.5, DF, tof), two_antenna_peak(b, 15, 0.5, DF, tof)
+    assert np.max(np.abs(np.degrees(np.arcsin(sa) - np.arcsin(sb)))) < 0.01
+
+
+def test_a_zero_weight_column_is_a_lost_packet():
+    """Zeroing a packet's CSI (what the profile does for a lost packet) gives the subspace of weight 0."""
+    rng = np.random.default_rng(4)
+    h = _noisy_multipath(20, rng)
+    w = np.ones((20, 96))
+    w[:10, 32:64] = 0.0  # packet 1 of the first 10 links lost
+    zeroed = h.copy()
+    zeroed[:10, 1] = 0.0
+    a = signal_subspace(smooth(h, 2, 15), w, 1, power_iterations=0)
+    b = signal_subspace(smooth(zeroed, 2, 15), None, 1, power_iterations=0)
+    assert np.all(np.abs(np.einsum("lm,lm->l", np.conj(a[..., 0]), b[..., 0])) > 1 - 1e-9)
+
+
+def test_power_iteration_stops_per_link_within_its_cap():
+    """Each link stops at its own convergence: a link's result does not depend on the others in
+    the batch, and a pair of equal eigenvalues (no convergence) still ends at the cap."""
+    rng = np.random.default_rng(5)
+    x = smooth(_noisy_multipath(12, rng).astype(np.complex64), 2, 15)
+    alone = np.concatenate([signal_subspace(x[i:i + 1], None, 1) for i in range(12)])
+    together = signal_subspace(x, None, 1)
+    assert alone.tobytes() == together.tobytes()
+    tie = np.zeros((1, 30, 30), dtype=np.complex64)
+    tie[0, 0, 0] = tie[0, 1, 1] = 1.0
+    tie[0, 0, 1] = tie[0, 1, 0] = 0.0
+    v = signal_subspace(tie @ np.ones((1, 30, 4), dtype=np.complex64), None, 1, power_iterations=7)
+    assert v.shape == (1, 30, 1) and np.isclose(np.linalg.norm(v), 1.0)
