@@ -8,8 +8,15 @@ multipath (the same packet over several paths) no longer collapses the covarianc
     a(s, tau) = u(s) (x) v(tau),   u_a = exp(-j 2 pi (d/lambda) a s),   v_k = exp(-j 2 pi k df tau),
 
 s = sin(theta) the direction cosine along the array axis. ||E_n^H a||^2 = ||a||^2 - ||E_s^H a||^2
-with the few signal eigenvectors E_s, which is cheaper to evaluate. All eigendecompositions of
-a step run as one ``np.linalg.eigh`` over a stacked (links, m, m) array.
+with the few signal eigenvectors E_s, which is cheaper to evaluate.
+
+Cost (``python bench/csi_cost.py``): everything is batched over the links of a step. The
+smoothed matrices are one strided copy of a sliding-window view; the covariances are one
+batched GEMM of the small Hermitian form X X^H (30 x 30, not X^H X, 96 x 96) in the CSI's
+precision (complex64 from the profile); the top eigenvector comes from batched power iteration
+that drops each link from the batch once it has converged, and the eigendecompositions of more
+paths (or of the few links that do not converge) run as one ``np.linalg.eigh`` over a stacked
+(links, m, m) array.
 """
 
 from __future__ import annotations
