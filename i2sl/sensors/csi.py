@@ -18,7 +18,10 @@ The RSS is the mean CSI power of the received packets, 10 log10 mean |H|^2 [dBm]
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
+from threadpoolctl import ThreadpoolController
 
 from i2sl.sensors.config import SensorConfig, array_axis
 from i2sl.sensors.music import (
@@ -31,6 +34,12 @@ from i2sl.sensors.music import (
 from i2sl.sensors.wireless import SPEED_OF_LIGHT, RadioModel, mean_rss_dbm, pack
 
 CHUNK = 256  # links per MUSIC scan
+
+
+@cache
+def _blas() -> ThreadpoolController:
+    """The process's BLAS/LAPACK thread pools (inspected once)."""
+    return ThreadpoolController()
 
 
 def init_csi(cfg: SensorConfig, e: int, f: int,
@@ -79,6 +88,17 @@ def _paths(cfg: SensorConfig, radio: RadioModel, pos: np.ndarray, scatter_pos: n
 def csi_readings(cfg: SensorConfig, radio: RadioModel, pos: np.ndarray, lost: np.ndarray,
                  shadow_db: np.ndarray | None, rf_phase: np.ndarray, scatter_pos: np.ndarray,
                  scatter_phase: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """:func:`_csi_readings` with BLAS and LAPACK on one thread: the complex64 GEMMs and
+    eigendecompositions of MUSIC round differently with the thread count (a shard in a joblib
+    worker runs one thread, the main process two), and the same seed must give the same
+    readings wherever a shard runs."""
+    with _blas().limit(limits=1, user_api="blas"):
+        return _csi_readings(cfg, radio, pos, lost, shadow_db, rf_phase, scatter_pos, scatter_phase, rng)
+
+
+def _csi_readings(cfg: SensorConfig, radio: RadioModel, pos: np.ndarray, lost: np.ndarray,
+                  shadow_db: np.ndarray | None, rf_phase: np.ndarray, scatter_pos: np.ndarray,
+                  scatter_phase: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Every follower's CSI-based reading of every agent.
 
     Args:
