@@ -101,6 +101,12 @@ $(RUN)/zigzag.done: $(call conf_of,1) $(PARAMS)
 	$(I2SL) zigzag controller=oracle out=$(RUN)/zigzag-oracle $(CHAIN) $(OVR) | tee $@.log
 	$(finish)
 
+# The last iteration's evaluation is on the critical path with nothing beside it: its cells fly
+# EVAL_JOBS at a time. Earlier ones run beside the next iteration's training and leave IL4MRC out
+# (the report's baseline rows come from the last iteration's evaluation).
+EVAL_JOBS ?= 2
+eval_args = $(if $(filter $(1),$(ITERATIONS)),evaluate.jobs=$(EVAL_JOBS),'evaluate.controllers=[learned,oracle,inverted]')
+
 # One iteration's four steps; $(1) = i, $(2) = i - 1 (0 for the first iteration).
 define iteration_rules
 $(RUN)/iter$(1)/collect.done: $(call conf_of,$(1)) $(PARAMS) $(if $(filter-out 0,$(2)),$(RUN)/iter$(2)/train.done)
@@ -118,7 +124,7 @@ $(RUN)/iter$(1)/train.done: $(RUN)/iter$(1)/aggregate.done $(if $(filter-out 0,$
 
 $(RUN)/iter$(1)/evaluate.done: $(RUN)/iter$(1)/train.done $(call conf_of,$(1)) $(PARAMS)
 	@rm -rf $(RUN)/eval-iter$(1) $(RUN)/.tmp-eval-iter$(1)-*
-	$(I2SL) evaluate iteration=$(1) out=$(RUN)/eval-iter$(1) $$(CHAIN) $$(OVR) | tee $$@.log
+	$(I2SL) evaluate iteration=$(1) out=$(RUN)/eval-iter$(1) $$(CHAIN) $(call eval_args,$(1)) $$(OVR) | tee $$@.log
 	$$(finish)
 endef
 $(foreach i,$(ITERS),$(eval $(call iteration_rules,$(i),$(call prev,$(i)))))

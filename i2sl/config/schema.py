@@ -61,6 +61,7 @@ class EvaluateConfig:
     max_bad_records: int = 5  # record at most this many bad flights per cell, the lowest d_min (0: all; `i2sl review` regenerates any)
     figures: bool = True  # trajectory and distance figures of the first flight of each cell
     cache: bool = True  # reuse the oracle's and the baseline's cells across iterations (same seed, config, code)
+    jobs: int = 1  # cells flown at a time in local worker processes (joblib; the rows do not depend on it)
     transfer: list[str] = field(default_factory=list)  # sim options also flown (transfer cells), e.g. [rotorpy, rotorpy_gusty]
     transfer_flights: int = 4  # seeded flights per transfer cell (RotorPy flies ~300x slower than the reduced model)
     transfer_spawns: list[str] = field(default_factory=lambda: ["line"])  # spawn kinds of the transfer cells
@@ -69,6 +70,7 @@ class EvaluateConfig:
     def __post_init__(self) -> None:
         check(self.flights >= 1, "evaluate.flights", self.flights, "must be >= 1")
         check(self.record in RECORD_POLICIES, "evaluate.record", self.record, f"must be one of {RECORD_POLICIES}")
+        check(self.jobs >= 1, "evaluate.jobs", self.jobs, "must be >= 1")
         check(self.max_bad_records >= 0, "evaluate.max_bad_records", self.max_bad_records, "must be >= 0 (0: all)")
         for c in self.controllers:
             check(c in CONTROLLERS, "evaluate.controllers", c, f"must be among {CONTROLLERS}")

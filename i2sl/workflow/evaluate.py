@@ -177,6 +177,22 @@ def _fly_or_load(cfg: I2SLConfig, exp: str, spawn: str, name: str, out: Path, ce
     return rows
 
 
+def _fly_cells(cfg: I2SLConfig, cells: list[tuple[str, str, str]], out: Path, it: int):
+    """The rows of every (experiment, spawn, controller) cell, in order: flown here, or with
+    ``evaluate.jobs`` > 1 in that many local worker processes (joblib; every cell writes only its
+    own directory and cache entry, and its generator depends only on the seed and the cell, so the
+    rows are the same either way)."""
+    if cfg.evaluate.jobs == 1 or len(cells) == 1:
+        for exp, spawn, name in cells:
+            yield _fly_or_load(cfg, exp, spawn, name, out, f"{exp}-{spawn}-{name}", f"iteration {it}")
+        return
+    from joblib import Parallel, delayed
+
+    run = Parallel(n_jobs=min(cfg.evaluate.jobs, len(cells)), backend="loky", return_as="generator")
+    yield from run(delayed(_fly_or_load)(cfg, exp, spawn, name, out, f"{exp}-{spawn}-{name}", f"iteration {it}")
+                   for exp, spawn, name in cells)
+
+
 def _fly_transfer(cfg: I2SLConfig, sim: str, exp: str, spawn: str, out: Path) -> pd.DataFrame:
     """One transfer cell: every ``evaluate.transfer_controllers`` controller in one batch of worlds
     (:func:`fly_experiment_stacked`), or its rows from the cache (keyed also on the learned
@@ -237,14 +253,13 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
         first = cell_config(cfg, exp, spawn)
         for name in cfg.evaluate.controllers:  # a missing or mismatched model fails before any flight
             make_controller(first, world_from_config(first), name, iteration=it)
+    cells = [(exp, spawn, name) for exp in cfg.evaluate.experiments for spawn in cfg.evaluate.spawns
+             for name in cfg.evaluate.controllers]
     frames = []
-    for exp in cfg.evaluate.experiments:
-        for spawn in cfg.evaluate.spawns:
-            for name in cfg.evaluate.controllers:
-                rows = _fly_or_load(cfg, exp, spawn, name, out, f"{exp}-{spawn}-{name}", f"iteration {it}")
-                frames.append(rows.assign(sim=sim_name, transfer=False))
-                if on_progress is not None:
-                    on_progress(f"{exp}/{spawn}/{name}")
+    for (exp, spawn, name), rows in zip(cells, _fly_cells(cfg, cells, out, it), strict=True):
+        frames.append(rows.assign(sim=sim_name, transfer=False))
+        if on_progress is not None:
+            on_progress(f"{exp}/{spawn}/{name}")
     for sim, scfg in transfer.items():
         tcfg = transfer_config(cfg, scfg)
         for exp in cfg.evaluate.experiments:

@@ -48,3 +48,12 @@ def test_the_key_changes_with_what_a_flight_reads_and_not_with_the_learning_side
         assert cell_key(cell_config(cfg, "zigzag", "random"), "oracle") != key, other
     assert cell_key(cell_config(base, "zigzag", "random"), "inverted") != key
     assert cell_key(cell_config(base, "zigzag", "line"), "oracle") != key
+
+
+def test_cells_flown_in_two_worker_processes_give_the_same_rows(tmp_path: Path) -> None:
+    one = _evaluate(tmp_path, "j1", "evaluate.cache=false", "evaluate.spawns=[line,random]")
+    two = _evaluate(tmp_path, "j2", "evaluate.cache=false", "evaluate.spawns=[line,random]", "evaluate.jobs=2")
+    assert len(one) == 8  # 2 spawns x 2 controllers x 2 flights
+    pd.testing.assert_frame_equal(one.drop(columns="rrd"), two.drop(columns="rrd"))
+    assert sorted(p.relative_to(tmp_path / "j2").as_posix() for p in (tmp_path / "j2").rglob("*.rrd")) == \
+        sorted(p.relative_to(tmp_path / "j1").as_posix() for p in (tmp_path / "j1").rglob("*.rrd"))
