@@ -103,9 +103,10 @@ $(RUN)/zigzag.done: $(call conf_of,1) $(PARAMS)
 
 # The last iteration's evaluation is on the critical path with nothing beside it: its cells fly
 # EVAL_JOBS at a time. Earlier ones run beside the next iteration's training and leave IL4MRC out
-# (the report's baseline rows come from the last iteration's evaluation).
+# (the report's baseline rows come from the last evaluation), and only the last training fits it.
 EVAL_JOBS ?= 2
 eval_args = $(if $(filter $(1),$(ITERATIONS)),evaluate.jobs=$(EVAL_JOBS),'evaluate.controllers=[learned,oracle,inverted]')
+train_args = $(if $(filter $(1),$(ITERATIONS)),,il4mrc.fit=false)
 
 # One iteration's four steps; $(1) = i, $(2) = i - 1 (0 for the first iteration).
 define iteration_rules
@@ -119,7 +120,7 @@ $(RUN)/iter$(1)/aggregate.done: $(RUN)/iter$(1)/collect.done $(if $(filter-out 0
 	$$(finish)
 
 $(RUN)/iter$(1)/train.done: $(RUN)/iter$(1)/aggregate.done $(if $(filter-out 0,$(2)),$(RUN)/iter$(2)/train.done) $(call conf_of,$(1)) $(PARAMS)
-	$(I2SL) train iteration=$(1) $$(CHAIN) $$(OVR) | tee $$@.log
+	$(I2SL) train iteration=$(1) $$(CHAIN) $(call train_args,$(1)) $$(OVR) | tee $$@.log
 	$$(finish)
 
 $(RUN)/iter$(1)/evaluate.done: $(RUN)/iter$(1)/train.done $(call conf_of,$(1)) $(PARAMS)

@@ -53,6 +53,7 @@ class IL4MRCConfig:
     max_refs: int = 10000  # reference rows kept, sampled from the aggregate with the root seed [-] (40k: 4x the evaluation cost, 24 of 47 s, for a baseline that collides either way)
     states: int = 1  # newest states whose position estimates are averaged per transmitter (1: newest only) [-]
     val_fraction: float = 0.1  # episodes held out to report the vote's accuracy (0: none) [-]
+    fit: bool = True  # i2sl train also fits IL4MRC on the aggregate (the make graph: the last iteration only)
 
     def __post_init__(self) -> None:
         check(self.k >= 1, "il4mrc.k", self.k, "must be >= 1")

@@ -77,4 +77,4 @@ def run_train(cfg: I2SLConfig, config: dict, on_batch: Callable[[int, int, int],
     (out.parent / "train.json").write_text(json.dumps({**summary, "epochs": result.epochs}, indent=2))
     from i2sl.workflow.il4mrc import fit_iteration_il4mrc
 
-    return {**summary, "checkpoint": str(out), **fit_iteration_il4mrc(cfg, path)}
+    return {**summary, "checkpoint": str(out), **(fit_iteration_il4mrc(cfg, path) if cfg.il4mrc.fit else {})}

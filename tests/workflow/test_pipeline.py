@@ -228,6 +228,13 @@ def test_train_also_fits_il4mrc_next_to_the_checkpoint(chain: dict) -> None:
     assert model.meta["dataset_version"] == chain["aggregate1"]["version"]
 
 
+def test_il4mrc_fit_false_trains_the_network_only(chain: dict, tmp_path: Path) -> None:
+    cfg, plain = config(chain["root"], 1, f"paths.models={tmp_path / 'models'}", "il4mrc.fit=false")
+    t = run_train(cfg, plain)
+    assert Path(t["checkpoint"]).is_file()
+    assert "il4mrc" not in t and not (Path(t["checkpoint"]).parent / "il4mrc.npz").exists()
+
+
 def test_aggregated_flight_rows_say_where_they_came_from(chain: dict) -> None:
     fl = read(chain["aggregate2"]["path"], FLIGHT)
     key = [c for c in ("iteration", "episode", "step", "agent") if c in fl.column_names]
