@@ -148,10 +148,11 @@ def train(overrides: Overrides = None, show_cfg: ShowCfg = False,
         console.print(f"trained {r['model']} on {r['samples']} samples: val loss {r['val_loss']:.5f} "
                       f"(F1 {r['val_mse_migration']:.5f}, F2 {r['val_mse_reynolds']:.5f}, F2 nMSE "
                       f"{r['val_nmse_reynolds']:.4f}) at epoch {r['best_epoch']}")
+        if "il4mrc" in r:  # il4mrc.fit=false: the network only
+            acc = r["il4mrc_val_accuracy"]
+            console.print(f"IL4MRC baseline: {r['il4mrc_refs']} reference rows, held-out vote accuracy "
+                          f"{'n/a' if acc is None else f'{acc:.3f}'}: {r['il4mrc']}")
         console.print(f"output: {r['checkpoint']}")
-        acc = r["il4mrc_val_accuracy"]
-        console.print(f"IL4MRC baseline: {r['il4mrc_refs']} reference rows, held-out vote accuracy "
-                      f"{'n/a' if acc is None else f'{acc:.3f}'}: {r['il4mrc']}")
         return r
 
     if show_cfg:

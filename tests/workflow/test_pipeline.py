@@ -233,6 +233,14 @@ def test_il4mrc_fit_false_trains_the_network_only(chain: dict, tmp_path: Path) -
     t = run_train(cfg, plain)
     assert Path(t["checkpoint"]).is_file()
     assert "il4mrc" not in t and not (Path(t["checkpoint"]).parent / "il4mrc.npz").exists()
+    from typer.testing import CliRunner
+
+    from i2sl.cli.main import app
+
+    res = CliRunner().invoke(app, ["train", "iteration=1", *paths(chain["root"]), f"paths.models={tmp_path / 'cli'}",
+                                   "paths.runs=" + str(tmp_path / "runs"), *TINY, *TRAIN, "il4mrc.fit=false"])
+    assert res.exit_code == 0, res.output
+    assert res.output.strip().splitlines()[-1].startswith("output: ") and "IL4MRC" not in res.output
 
 
 def test_aggregated_flight_rows_say_where_they_came_from(chain: dict) -> None:
