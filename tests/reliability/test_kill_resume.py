@@ -28,6 +28,10 @@ TINY = ["iteration.episodes=8", "iteration.worlds=2", "experiment.max_duration_s
 DRIVER = textwrap.dedent("""
     import os, signal, sys
     point, n, sig = sys.argv[1], int(sys.argv[2]), getattr(signal, sys.argv[3])
+    # as from a user's shell: a signal mask or an ignored SIGINT inherited from the test process
+    # (some library of an earlier test may have left one) must not swallow the Ctrl-C under test
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     calls = [0]
 
     def hit():
