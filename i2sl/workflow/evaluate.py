@@ -34,11 +34,10 @@ from i2sl.workflow.transfer import (
     transfer_result,
     transfer_summary,
 )
-from i2sl.workflow.worst import flights_to_record, is_bad, worst_markdown
+from i2sl.workflow.worst import flights_to_record, is_bad, meets_bar, worst_markdown
 
 PATHS = {"zigzag": {"pilot": "zigzag", "repeats": 3}, "square": {"pilot": "square", "repeats": 2},
          "staircase": {"pilot": "staircase", "repeats": 2}}  # the keys are schema.EVAL_PATHS
-BAR = 0.25  # the bar: median d_min and d_max within +-25 % of the oracle's
 
 
 def cell_config(cfg: I2SLConfig, experiment: str, spawn: str) -> I2SLConfig:
@@ -113,8 +112,7 @@ def summarize(df: pd.DataFrame) -> pd.DataFrame:
             rel_max.append(np.nan)
     out["d_min_vs_oracle"] = rel_min
     out["d_max_vs_oracle"] = rel_max
-    out["meets_bar"] = ((out.collision_flights == 0) & (out.separation_flights == 0)
-                        & (out.d_min_vs_oracle.abs() <= BAR) & (out.d_max_vs_oracle.abs() <= BAR))
+    out["meets_bar"] = meets_bar(out)
     return out
 
 

@@ -25,8 +25,9 @@ from i2sl.config.schema import I2SLConfig
 from i2sl.rollout.experiment import fly_experiment
 from i2sl.sensors import SensorConfig, radio_model
 from i2sl.workflow.build import make_controller, world_from_config
-from i2sl.workflow.evaluate import BAR, cell_config, flight_rows
+from i2sl.workflow.evaluate import cell_config, flight_rows
 from i2sl.workflow.seeding import derive_rng
+from i2sl.workflow.worst import BAR, meets_bar
 
 
 def spec_sensor(sensor: SensorConfig) -> SensorConfig:
@@ -65,8 +66,7 @@ def summarize_cells(df: pd.DataFrame) -> pd.DataFrame:
                 median_d_max=("d_max", "median")).reset_index()
     out["d_min_vs_oracle"] = out.median_d_min / o_min - 1
     out["d_max_vs_oracle"] = out.median_d_max / o_max - 1
-    out["meets_bar"] = ((out.collision_flights == 0) & (out.separation_flights == 0)
-                        & (out.d_min_vs_oracle.abs() <= BAR) & (out.d_max_vs_oracle.abs() <= BAR))
+    out["meets_bar"] = meets_bar(out)
     return out
 
 

@@ -17,8 +17,7 @@ import pandas as pd
 
 from i2sl.config.schema import I2SLConfig
 from i2sl.sim.config import SimConfig
-
-BAR = 0.25  # issue 11: median d_min and d_max within +-25 % of the oracle on the same physics
+from i2sl.workflow.worst import meets_bar
 
 
 def transfer_config(cfg: I2SLConfig, sim: SimConfig) -> I2SLConfig:
@@ -62,8 +61,7 @@ def transfer_summary(df: pd.DataFrame) -> pd.DataFrame:
     out["d_min_vs_oracle"] = rel_min
     out["d_max_vs_oracle"] = rel_max
     out["no_more_collisions_than_oracle"] = fewer
-    out["meets_bar"] = ((out.collision_flights == 0) & (out.separation_flights == 0)
-                        & (out.d_min_vs_oracle.abs() <= BAR) & (out.d_max_vs_oracle.abs() <= BAR))
+    out["meets_bar"] = meets_bar(out)
     return out
 
 

@@ -19,6 +19,16 @@ COLUMNS = ("controller", "experiment", "spawn", "flight", "seed", "d_min", "d_ma
            "end_reason")
 
 
+BAR = 0.25  # the bar (issues 4, 9, 11): median d_min and d_max within +-25 % of the oracle's on the same physics
+
+
+def meets_bar(summary: pd.DataFrame) -> pd.Series:
+    """Per summary row: no flight with a collision or a separation, and d_min and d_max relative to
+    the oracle (``d_min_vs_oracle``, ``d_max_vs_oracle``) within +-``BAR``."""
+    return ((summary.collision_flights == 0) & (summary.separation_flights == 0)
+            & (summary.d_min_vs_oracle.abs() <= BAR) & (summary.d_max_vs_oracle.abs() <= BAR))
+
+
 def is_bad(df: pd.DataFrame) -> pd.Series:
     """Per flight row: a collision or a separation happened."""
     return (df["collisions"] > 0) | (df["separations"] > 0)
