@@ -5,7 +5,7 @@ defaults:
   - sim: default
   - swarm: default
   - sensor: paper
-  - flocking: reynolds_safe
+  - flocking: vasarhelyi
   - leader: default
   - experiment: zigzag
   - iteration: "1"
