@@ -69,9 +69,9 @@ iteration: $(STAMP)
 report: $(STAMP)
 	$(CHAIN_MAKE) report
 
-# One chain per other expert (runs/expert-<x>/report/report.md): the default chain is vasarhelyi
+# One chain per other expert (runs/expert-<x>/report/report.md): the default chain is reynolds_safe
 # (runs/chain), the paper's reynolds is `make all RUN=runs/recipe-paper OVR=recipe=paper`.
-EXPERTS ?= reynolds_safe olfati_saber
+EXPERTS ?= olfati_saber vasarhelyi
 experts: $(STAMP)
 	for x in $(EXPERTS); do $(CHAIN_MAKE) -j$(JOBS) all RUN=runs/expert-$$x OVR="flocking=$$x $(OVR)" || exit 1; done
 

@@ -5,7 +5,7 @@ defaults:
   - sim: default
   - swarm: default
   - sensor: paper
-  - flocking: vasarhelyi
+  - flocking: reynolds_safe
   - leader: default
   - experiment: zigzag
   - iteration: "1"
