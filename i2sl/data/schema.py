@@ -21,7 +21,7 @@ import pyarrow as pa
 from i2sl.control.readings import CHANNELS
 from i2sl.errors import UserError
 
-SCHEMA_VERSION = "1.1"  # 1.1: flight rows carry their iteration
+SCHEMA_VERSION = "1.2"  # 1.1: flight rows carry their iteration; 1.2: samples carry label_reynolds_sum
 
 SAMPLES = "samples"
 FLIGHT = "flight"
@@ -44,6 +44,7 @@ LEADER_OBS = "leader_obs"
 NEIGHBOR_OBS = "neighbor_obs"
 LABEL_MIGRATION = "label_migration"
 LABEL_REYNOLDS = "label_reynolds"
+LABEL_REYNOLDS_SUM = "label_reynolds_sum"
 LABEL_COMMAND = "label_command"
 ACTION = "action"
 EXECUTED_BY = "executed_by"
@@ -99,6 +100,9 @@ COLUMN_DOCS: dict[str, tuple[ColumnDoc, ...]] = {
         ColumnDoc(LABEL_MIGRATION, "fixed_size_list<float32>[3]", "m/s", "oracle v_mig (eq. 4)"),
         ColumnDoc(LABEL_REYNOLDS, "fixed_size_list<float32>[3]", "m/s",
                   "oracle v_sep + v_coh (eq. 2 + 3), unbounded"),
+        ColumnDoc(LABEL_REYNOLDS_SUM, "fixed_size_list<float32>[3]", "m/s",
+                  "the part of label_reynolds that is a plain sum over neighbours (reynolds_safe: v_sep; "
+                  "reynolds: 0; olfati_saber, vasarhelyi: all of it); the rest is a mean over them (schema 1.2)"),
         ColumnDoc(LABEL_COMMAND, "fixed_size_list<float32>[3]", "m/s",
                   "oracle command: norm-bounded sum (eq. 5)"),
         ColumnDoc(ACTION, "fixed_size_list<float32>[3]", "m/s", "velocity setpoint actually flown"),
@@ -175,6 +179,7 @@ def samples_schema(followers: int) -> pa.Schema:
             (NEIGHBOR_OBS, _vec((followers - 1) * OBS_CHANNELS)),
             (LABEL_MIGRATION, _vec(VEC)),
             (LABEL_REYNOLDS, _vec(VEC)),
+            (LABEL_REYNOLDS_SUM, _vec(VEC)),
             (LABEL_COMMAND, _vec(VEC)),
             (ACTION, _vec(VEC)),
             (EXECUTED_BY, _EXECUTED_TYPE),
@@ -259,6 +264,7 @@ def samples_batch(
     neighbor_obs: np.ndarray,
     label_migration: np.ndarray,
     label_reynolds: np.ndarray,
+    label_reynolds_sum: np.ndarray,
     label_command: np.ndarray,
     action: np.ndarray,
     executed_by: object,
@@ -271,7 +277,7 @@ def samples_batch(
         iteration, episode, step, t, agent: (R,) or scalars (broadcast); t in [s], agent 1..F.
         leader_obs: (R, 4) reading of the leader (see i2sl.control.readings).
         neighbor_obs: (R, F-1, 4) or (R, (F-1)*4) readings of the other followers, ascending id.
-        label_migration, label_reynolds, label_command: (R, 3) oracle terms [m/s].
+        label_migration, label_reynolds, label_reynolds_sum, label_command: (R, 3) oracle terms [m/s].
         action: (R, 3) executed velocity setpoint [m/s].
         executed_by: (R,) or scalar, "expert"/"learner"/"hold"/"blend" or their codes 0/1/2/3.
         beta: (R,) or scalar expert mixing probability.
@@ -292,6 +298,7 @@ def samples_batch(
         _fixed(NEIGHBOR_OBS, neighbor_obs, rows, (followers - 1) * OBS_CHANNELS),
         _fixed(LABEL_MIGRATION, label_migration, rows, VEC),
         _fixed(LABEL_REYNOLDS, label_reynolds, rows, VEC),
+        _fixed(LABEL_REYNOLDS_SUM, label_reynolds_sum, rows, VEC),
         _fixed(LABEL_COMMAND, label_command, rows, VEC),
         _fixed(ACTION, action, rows, VEC),
         pa.DictionaryArray.from_arrays(pa.array(codes), pa.array(EXECUTED_BY_VALUES)),

@@ -97,4 +97,5 @@ def olfati_saber_expert(cfg: FlockingConfig, s: Surroundings) -> FlockingCommand
     sq_l = np.einsum("efc,efc->ef", s.to_leader, s.to_leader)[..., None]  # (E, F, 1)
     gamma = p.c1 * s.to_leader / np.sqrt(1.0 + sq_l) + p.c2_value * s.leader_vel  # (E, F, 3) gamma-agent
     f1 = gamma + lead_alpha
-    return FlockingCommand(migration=f1, reynolds=f2, command=clamp_norm(f1 + f2, cfg.vmax_ms))
+    return FlockingCommand(migration=f1, reynolds=f2, command=clamp_norm(f1 + f2, cfg.vmax_ms),
+                           reynolds_sum=f2)  # the alpha terms are sums over neighbours

@@ -26,11 +26,15 @@ class FlockingCommand:
         reynolds: (E, F, 3) the neighbour-related terms [m/s] (Reynolds: v_sep + v_coh, eq. 2 + 3),
             the F2 label, unbounded.
         command: (E, F, 3) their min-norm-bounded sum (eq. 5) [m/s], what the expert flies.
+        reynolds_sum: (E, F, 3) the part of ``reynolds`` that is a plain sum over neighbours (not
+            divided by |N_i|) [m/s]; the rest, ``reynolds - reynolds_sum``, is a mean over them.
+            The F2 label of ``model.pooling=split``, which pools each part as its expert does.
     """
 
     migration: np.ndarray
     reynolds: np.ndarray
     command: np.ndarray
+    reynolds_sum: np.ndarray
 
 
 @dataclass(frozen=True, slots=True)

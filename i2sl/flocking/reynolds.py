@@ -60,7 +60,8 @@ def reynolds_expert(cfg: FlockingConfig, s: Surroundings) -> FlockingCommand:
     """Eq. 1-5 on each follower's surroundings (positions only; velocities are not read)."""
     rey = reynolds_terms(cfg, s.rel, s.mask)  # (E, F, 3) eq. 2 + 3
     mig = migration_term(cfg, s.to_leader)  # (E, F, 3) eq. 4
-    return FlockingCommand(migration=mig, reynolds=rey, command=clamp_norm(mig + rey, cfg.vmax_ms))  # eq. 5
+    return FlockingCommand(migration=mig, reynolds=rey, command=clamp_norm(mig + rey, cfg.vmax_ms),  # eq. 5
+                           reynolds_sum=np.zeros_like(rey))  # eq. 2 and 3 both divide by |N_i|
 
 
 def flocking_command(cfg: FlockingConfig, pos: np.ndarray) -> FlockingCommand:

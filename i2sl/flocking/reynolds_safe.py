@@ -45,4 +45,4 @@ def reynolds_safe_expert(cfg: FlockingConfig, s: Surroundings) -> FlockingComman
     sep_l = -p.k_sep_leader * s.to_leader / dl2  # (E, F, 3) leader separation
     mig = p.k_mig * s.to_leader / np.sqrt(dl2)  # (E, F, 3) eq. 4
     f1, f2 = mig + sep_l, sep + coh
-    return FlockingCommand(migration=f1, reynolds=f2, command=clamp_norm(f1 + f2, cfg.vmax_ms))
+    return FlockingCommand(migration=f1, reynolds=f2, command=clamp_norm(f1 + f2, cfg.vmax_ms), reynolds_sum=sep)

@@ -73,4 +73,5 @@ def vasarhelyi_expert(cfg: FlockingConfig, s: Surroundings) -> FlockingCommand:
     lead_terms = _pair_terms(p, s.to_leader[:, :, None, :], s.leader_vel[:, :, None, :], lead)  # (E, F, 3)
     dl = np.linalg.norm(s.to_leader, axis=-1, keepdims=True)  # (E, F, 1)
     f1 = p.v_flock_ms * s.to_leader / np.maximum(dl, 1e-9) + lead_terms  # (E, F, 3) eq. 6 leader part
-    return FlockingCommand(migration=f1, reynolds=f2, command=clamp_norm(f1 + f2, cfg.vmax_ms))
+    return FlockingCommand(migration=f1, reynolds=f2, command=clamp_norm(f1 + f2, cfg.vmax_ms),
+                           reynolds_sum=f2)  # repulsion and friction are sums over neighbours

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from i2sl.errors import check
 
 ARCHITECTURES = ("paper", "set")
-POOLINGS = ("mean", "sum", "mean+sum")  # model.pooling of the set architecture
+POOLINGS = ("mean", "sum", "mean+sum", "split")  # model.pooling of the set architecture
 ACTIVATIONS = ("sigmoid", "relu", "tanh", "silu")
 ANGLE_ENCODINGS = ("raw", "sincos")
 RECEIVED_RULES = ("newest", "window")
@@ -28,7 +28,7 @@ class ModelConfig:
     dropout: float = 0.5  # dropout over the concatenated input (paper: 0.5)
     angle_encoding: str = "raw"  # "raw" angles (paper) or "sincos"
     received: str = "newest"  # set model: a neighbour joins F2's mean when its "newest" reading arrived, or any in its "window"
-    pooling: str = "mean"  # set: pool the per-neighbour outputs by "mean", "sum", or "mean+sum" (3 of each, added)
+    pooling: str = "mean"  # set: pool the per-neighbour outputs by "mean", "sum", "mean+sum" (3 of each, added), or "split" (mean+sum, each part fitted to its own label)
 
     def __post_init__(self) -> None:
         check(self.name in ARCHITECTURES, "model.name", self.name, f"must be one of {ARCHITECTURES}")

@@ -43,10 +43,12 @@ def teacher_labels(net: I2SLNet, data: TrainingData, batch: int = 16384) -> tupl
 
 def relabel(data: TrainingData, migration: np.ndarray, reynolds: np.ndarray) -> TrainingData:
     """``data`` with its labels replaced (rows unchanged)."""
-    return dataclasses.replace(data, label_migration=migration, label_reynolds=reynolds)
+    return dataclasses.replace(data, label_migration=migration, label_reynolds=reynolds, label_reynolds_sum=None)
 
 
 def concat(a: TrainingData, b: TrainingData) -> TrainingData:
     """The rows of ``a`` then ``b`` (tracks must not overlap: give ``b`` its own iteration keys)."""
-    return TrainingData(**{f.name: np.concatenate([getattr(a, f.name), getattr(b, f.name)])
-                           for f in dataclasses.fields(TrainingData)})
+    def join(x: np.ndarray | None, y: np.ndarray | None) -> np.ndarray | None:
+        return None if x is None or y is None else np.concatenate([x, y])  # an optional label both must carry
+
+    return TrainingData(**{f.name: join(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(TrainingData)})

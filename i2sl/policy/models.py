@@ -34,7 +34,9 @@ class I2SLNet(nn.Module):
     ``set`` works for any K: one per-neighbour network shared by all, its outputs pooled over
     the received neighbours by ``model.pooling``: ``mean`` (as eq. 2-3 divide by |N_i|), ``sum``
     (repulsion that does not fade with |N_i|, as ``reynolds_safe``), or ``mean+sum`` (the net
-    gives 6 values per neighbour, the mean of the first 3 plus the sum of the last 3).
+    gives 6 values per neighbour, the mean of the first 3 plus the sum of the last 3). ``split``
+    flies as ``mean+sum``, but each part is trained on its own label (the expert's mean and sum
+    terms, ``label_reynolds_sum``), so data of one swarm size already fixes which part is which.
     """
 
     def __init__(self, cfg: ModelConfig, layout: FeatureLayout) -> None:
@@ -48,7 +50,7 @@ class I2SLNet(nn.Module):
         self.register_buffer("std", torch.ones(c))
         drop = cfg.dropout if cfg.name == "paper" else 0.0
         self.f1 = mlp(h * c, cfg, dropout=drop)
-        per = 6 if cfg.pooling == "mean+sum" else 3
+        per = 6 if cfg.pooling in ("mean+sum", "split") else 3
         self.f2 = mlp(h * c * k, cfg, dropout=drop) if cfg.name == "paper" else mlp(h * c, cfg, per, dropout=drop)
 
     def set_normalisation(self, mean: torch.Tensor, std: torch.Tensor) -> None:
@@ -82,6 +84,13 @@ class I2SLNet(nn.Module):
             return mean
         return mean[..., :3] + s[..., 3:].sum(dim=dim)
 
+    def pool_parts(self, per: torch.Tensor, got: torch.Tensor, dim: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """``split``/``mean+sum``: (mean of the first 3 outputs, sum of the last 3), each (..., 3)."""
+        g = got.to(per.dtype)
+        s = per * g[..., None]
+        mean = s[..., :3].sum(dim=dim) / g.sum(dim=dim).clamp(min=1)[..., None]
+        return mean, s[..., 3:].sum(dim=dim)
+
     def heads(self, leader: torch.Tensor, neighbours: torch.Tensor, got: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """F1 and F2 on standardised inputs: leader (B, H, C), neighbours (B, K, H, C), got (B, K)."""
         b = leader.shape[0]
@@ -107,6 +116,16 @@ class I2SLNet(nn.Module):
         k = neighbours_k.shape[0]
         per = self.f2(neighbours_k.reshape(k * b, -1)).reshape(k, b, -1)  # (K, B, 3|6)
         return mig, self.pool(per, got_k, dim=0)
+
+    def split_heads_kmajor(self, leader: torch.Tensor, neighbours_k: torch.Tensor,
+                           got_k: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """:meth:`heads_kmajor` of a ``split`` net with F2's parts apart: (migration, mean part, sum part)."""
+        b = leader.shape[0]
+        mig = self.f1(leader.reshape(b, -1))
+        k = neighbours_k.shape[0]
+        per = self.f2(neighbours_k.reshape(k * b, -1)).reshape(k, b, -1)  # (K, B, 6)
+        mean, total = self.pool_parts(per, got_k, dim=0)
+        return mig, mean, total
 
     def forward(self, leader: torch.Tensor, neighbours: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(migration (B, 3), reynolds (B, 3)) velocities [m/s] from raw readings."""

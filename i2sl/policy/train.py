@@ -25,6 +25,8 @@ class TrainingData:
         leader: (R, 4) float32 readings of the leader.
         neighbours: (R, K, 4) float32 readings of the other followers (ascending id).
         label_migration, label_reynolds: (R, 3) float32 expert labels [m/s].
+        label_reynolds_sum: (R, 3) float32, the sum part of ``label_reynolds`` (``model.pooling=split``
+            only; None otherwise).
     """
 
     iteration: np.ndarray
@@ -35,6 +37,7 @@ class TrainingData:
     neighbours: np.ndarray
     label_migration: np.ndarray
     label_reynolds: np.ndarray
+    label_reynolds_sum: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.step)
@@ -148,6 +151,13 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
     y_m = torch.from_numpy(data.label_migration.astype(np.float32)).to(device)
     y_r = torch.from_numpy(_clip(data.label_reynolds, tc.label_clip_ms).astype(np.float32)).to(device)
     row_w = close_weights(data.label_reynolds, tc.close_weight, tc.close_label_ms).to(device)  # (R,)
+    split = model_cfg.pooling == "split"
+    if split:  # F2's sum part and mean part, each against its own label
+        if data.label_reynolds_sum is None:
+            raise ValueError("model.pooling=split needs label_reynolds_sum")
+        y_s = torch.from_numpy(_clip(data.label_reynolds_sum, tc.label_clip_ms).astype(np.float32)).to(device)
+        y_a = torch.from_numpy(_clip(data.label_reynolds - data.label_reynolds_sum,
+                                     tc.label_clip_ms).astype(np.float32)).to(device)
     if init is not None:
         net = copy.deepcopy(init)
     else:
@@ -186,15 +196,24 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
                 group["lr"] = tc.lr * lr_factor(step, total, tc.warmup_steps, tc.schedule)
             rows = order[b * bs:(b + 1) * bs]
             w = widx[rows]  # (B, H)
-            with autocast:
-                mig, rey = net.heads_kmajor(e_lead[w], e_nb[:, w], net.window_received(got, w, rows))
-            if tc.close_weight > 0:  # weighted mean over the batch (close encounters count more)
-                wb = row_w[rows] / row_w[rows].sum()
-                loss = ((((mig.float() - y_m[rows]) ** 2).sum(-1) * wb).sum()
-                        + (((rey.float() - y_r[rows]) ** 2).sum(-1) * wb).sum())
+            if split:
+                with autocast:
+                    mig, part_a, part_s = net.split_heads_kmajor(e_lead[w], e_nb[:, w],
+                                                                 net.window_received(got, w, rows))
+                err_m = ((mig.float() - y_m[rows]) ** 2).sum(-1)  # (B,)
+                err_r = ((part_a.float() - y_a[rows]) ** 2).sum(-1) + ((part_s.float() - y_s[rows]) ** 2).sum(-1)
+                wb = row_w[rows] / row_w[rows].sum()  # uniform 1/B unless trainer.close_weight
+                loss = (err_m * wb).sum() + (err_r * wb).sum()
             else:
-                loss = (torch.mean((mig.float() - y_m[rows]) ** 2) * 3
-                        + torch.mean((rey.float() - y_r[rows]) ** 2) * 3)
+                with autocast:
+                    mig, rey = net.heads_kmajor(e_lead[w], e_nb[:, w], net.window_received(got, w, rows))
+                if tc.close_weight > 0:  # weighted mean over the batch (close encounters count more)
+                    wb = row_w[rows] / row_w[rows].sum()
+                    loss = ((((mig.float() - y_m[rows]) ** 2).sum(-1) * wb).sum()
+                            + (((rey.float() - y_r[rows]) ** 2).sum(-1) * wb).sum())
+                else:
+                    loss = (torch.mean((mig.float() - y_m[rows]) ** 2) * 3
+                            + torch.mean((rey.float() - y_r[rows]) ** 2) * 3)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()

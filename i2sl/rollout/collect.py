@@ -31,7 +31,7 @@ class Chunk:
 
     Attributes:
         samples: dict with episode (R,), step (R,), t (R,), agent (R,), leader_obs (R, 4),
-            neighbor_obs (R, (F-1)*4), label_migration / label_reynolds / label_command / action
+            neighbor_obs (R, (F-1)*4), label_migration / label_reynolds / label_reynolds_sum / label_command / action
             (R, 3) [m/s], executed_by (R,) int8 codes.
         flight: dict with episode, step, t, agent (R',), pos / vel / cmd (R', 3).
     """
@@ -47,6 +47,7 @@ def _columns(rows: int, frows: int, f: int,
                "t": np.empty(rows, np.float32), "agent": np.empty(rows, np.int16),
                "leader_obs": np.empty((rows, 4), np.float32), "neighbor_obs": np.empty((rows, (f - 1) * 4), np.float32),
                "label_migration": np.empty((rows, 3)), "label_reynolds": np.empty((rows, 3)),
+               "label_reynolds_sum": np.empty((rows, 3)),
                "label_command": np.empty((rows, 3)), "action": np.empty((rows, 3)),
                "executed_by": np.empty(rows, np.int8)}
     flight = {"episode": np.empty(frows, episode_dtype), "step": np.empty(frows, np.int32),
@@ -116,6 +117,7 @@ class _ChunkSink:
             else r[live[:, None], self.nb_flat[None, :]]
         s["label_migration"][a:b].reshape(live.size, f, 3)[:] = lab.migration[sel]
         s["label_reynolds"][a:b].reshape(live.size, f, 3)[:] = lab.reynolds[sel]
+        s["label_reynolds_sum"][a:b].reshape(live.size, f, 3)[:] = lab.reynolds_sum[sel]
         s["label_command"][a:b].reshape(live.size, f, 3)[:] = lab.command[sel]
         s["action"][a:b].reshape(live.size, f, 3)[:] = rec.cmd[sel, 1:]
         s["executed_by"][a:b].reshape(live.size, f)[:] = rec.executed_by[sel]

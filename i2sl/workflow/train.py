@@ -11,7 +11,7 @@ import pyarrow as pa
 
 from i2sl.config.schema import I2SLConfig
 from i2sl.data.reading import open_version
-from i2sl.data.schema import SAMPLES, followers_of
+from i2sl.data.schema import LABEL_REYNOLDS_SUM, SAMPLES, followers_of
 from i2sl.errors import UserError
 from i2sl.workflow.lineage import AGGREGATED, require_version
 
@@ -23,17 +23,24 @@ def _fixed(col: pa.ChunkedArray, width: int) -> np.ndarray:
     return flat.to_numpy(zero_copy_only=False).reshape(-1, width)
 
 
-def load_training_data(path: Path):  # noqa: ANN201 - returns policy.train.TrainingData
-    """Read the samples of a dataset version into sorted numpy arrays (a TrainingData)."""
+def load_training_data(path: Path, split: bool = False):  # noqa: ANN201 - returns policy.train.TrainingData
+    """Read the samples of a dataset version into sorted numpy arrays (a TrainingData).
+
+    ``split`` also reads ``label_reynolds_sum`` (schema 1.2), which ``model.pooling=split`` trains on.
+    """
     from i2sl.policy.train import TrainingData
     from i2sl.policy.windows import sort_rows
 
     ds = open_version(path)
-    table = ds.read_table(SAMPLES, columns=COLUMNS)
+    columns = COLUMNS + ([LABEL_REYNOLDS_SUM] if split else [])
+    if split and LABEL_REYNOLDS_SUM not in ds.columns(SAMPLES):
+        raise UserError(f"{path}: model.pooling=split needs the {LABEL_REYNOLDS_SUM} column, which datasets "
+                        "collected before schema 1.2 lack; re-collect, or train with model.pooling=mean")
+    table = ds.read_table(SAMPLES, columns=columns)
     followers = followers_of(ds.schema(SAMPLES))
     if table.num_rows == 0:
         raise UserError(f"{path}: the samples table is empty")
-    cols = {c: table.column(c) for c in COLUMNS}
+    cols = {c: table.column(c) for c in columns}
     key = {c: cols[c].to_numpy() for c in ("iteration", "episode", "agent", "step")}
     order = sort_rows(key["iteration"], key["episode"], key["agent"], key["step"])
     k = followers - 1
@@ -44,6 +51,7 @@ def load_training_data(path: Path):  # noqa: ANN201 - returns policy.train.Train
         neighbours=_fixed(cols["neighbor_obs"], 4 * k)[order].reshape(-1, k, 4),
         label_migration=_fixed(cols["label_migration"], 3)[order],
         label_reynolds=_fixed(cols["label_reynolds"], 3)[order],
+        label_reynolds_sum=_fixed(cols[LABEL_REYNOLDS_SUM], 3)[order] if split else None,
     )
     return data, followers
 
@@ -56,7 +64,7 @@ def run_train(cfg: I2SLConfig, config: dict, on_batch: Callable[[int, int, int],
 
     it = cfg.iteration.index
     path = require_version(cfg.paths.datasets, cfg.collect.dataset, AGGREGATED, it)
-    data, followers = load_training_data(path)
+    data, followers = load_training_data(path, split=cfg.model.pooling == "split")
     layout = FeatureLayout(encoding=cfg.model.angle_encoding, history=cfg.model.history, followers=followers,
                            floor_dbm=cfg.sensor.sensitivity_dbm)
     init = None

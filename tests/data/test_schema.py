@@ -17,7 +17,7 @@ def _samples(followers: int = 4, rows: int = 6, **over: object) -> pa.RecordBatc
         iteration=2, episode=np.arange(rows) // followers, step=np.arange(rows), t=0.1 * np.arange(rows),
         agent=np.arange(rows) % followers + 1, leader_obs=rng.standard_normal((rows, 4)),
         neighbor_obs=rng.standard_normal((rows, followers - 1, 4)),
-        label_migration=rng.standard_normal((rows, 3)), label_reynolds=rng.standard_normal((rows, 3)),
+        label_migration=rng.standard_normal((rows, 3)), label_reynolds=rng.standard_normal((rows, 3)), label_reynolds_sum=rng.standard_normal((rows, 3)),
         label_command=rng.standard_normal((rows, 3)), action=rng.standard_normal((rows, 3)),
         executed_by=np.array(["expert", "learner", "hold"] * (rows // 3)), beta=0.5,
     )

@@ -22,7 +22,7 @@ def _batch(shard: int, rows: int = 30, followers: int = 3):
                          leader_obs=rng.standard_normal((rows, 4)),
                          neighbor_obs=rng.standard_normal((rows, followers - 1, 4)),
                          label_migration=rng.standard_normal((rows, 3)),
-                         label_reynolds=rng.standard_normal((rows, 3)),
+                         label_reynolds=rng.standard_normal((rows, 3)), label_reynolds_sum=rng.standard_normal((rows, 3)),
                          label_command=rng.standard_normal((rows, 3)), action=rng.standard_normal((rows, 3)),
                          executed_by=0, beta=1.0)
 

@@ -39,7 +39,7 @@ def batch(episode: int, rows: int = 300, followers: int = F) -> pa.RecordBatch:
         t=0.1 * (np.arange(rows) // followers), agent=np.arange(rows) % followers + 1,
         leader_obs=rng.standard_normal((rows, 4)),
         neighbor_obs=rng.standard_normal((rows, followers - 1, 4)),
-        label_migration=rng.standard_normal((rows, 3)), label_reynolds=rng.standard_normal((rows, 3)),
+        label_migration=rng.standard_normal((rows, 3)), label_reynolds=rng.standard_normal((rows, 3)), label_reynolds_sum=rng.standard_normal((rows, 3)),
         label_command=rng.standard_normal((rows, 3)), action=rng.standard_normal((rows, 3)),
         executed_by=rng.integers(0, 3, rows), beta=0.5)
 

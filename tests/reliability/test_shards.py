@@ -36,7 +36,7 @@ def _batch(episode: int, rows: int = 60, followers: int = 3):
                          leader_obs=rng.standard_normal((rows, 4)),
                          neighbor_obs=rng.standard_normal((rows, followers - 1, 4)),
                          label_migration=rng.standard_normal((rows, 3)),
-                         label_reynolds=rng.standard_normal((rows, 3)),
+                         label_reynolds=rng.standard_normal((rows, 3)), label_reynolds_sum=rng.standard_normal((rows, 3)),
                          label_command=rng.standard_normal((rows, 3)), action=rng.standard_normal((rows, 3)),
                          executed_by=0, beta=1.0)
 
