@@ -4,8 +4,10 @@ It computes exactly what :class:`i2sl.policy.controller.LearnedController` compu
 11-13 and the norm bound of eq. 5), in float32: lost or non-finite readings are replaced by the
 lost value (sensitivity floor, zero angles), angles optionally encoded as cos/sin, every channel
 standardised with the training statistics, F1 on the leader's window, F2 on each neighbour's
-window (``set``: one shared network, mean over the neighbours whose newest reading arrived;
-``paper``: one network over the concatenated windows, time-major), and the sum bounded to vmax.
+window (``set``: one shared network, mean over the neighbours whose newest reading arrived, or
+under ``model.pooling=split`` / ``mean+sum`` the mean of its first 3 outputs plus the sum of its
+last 3; ``paper``: one network over the concatenated windows, time-major), and the sum bounded to
+vmax.
 
 Speed (see :mod:`i2sl.bench.onboard`): one matmul per layer over all (follower x neighbour) rows
 at once, float32, scratch buffers reused between calls of the same batch size (no allocation per
@@ -54,6 +56,7 @@ class OnboardNet:
             self.layers = int(model["layers"])
             self.vmax_ms = float(meta["vmax_ms"])
             self.channels = CHANNELS[self.encoding]
+            self.pooling = str(model.get("pooling", "mean"))
             self.mean, self.std = arrays["mean"], arrays["std"]
             self.f1 = [(arrays[f"f1.w{i}"], arrays[f"f1.b{i}"]) for i in range(self.layers + 1)]
             self.f2 = [(arrays[f"f2.w{i}"], arrays[f"f2.b{i}"]) for i in range(self.layers + 1)]
@@ -64,6 +67,10 @@ class OnboardNet:
         if str(model.get("received", "newest")) != "newest":  # ModelConfig.received=window is torch-only
             raise UserError(f"{source}: model.received={model.get('received')!r} is not implemented onboard "
                             "(the onboard controller averages over neighbours whose newest reading arrived)")
+        if self.pooling not in ("mean", "split", "mean+sum"):
+            raise UserError(f"{source}: model.pooling={self.pooling!r} is not implemented onboard "
+                            "(mean, split and mean+sum are)")
+        self.outputs = 6 if self.pooling in ("split", "mean+sum") else 3  # F2's outputs per neighbour
         k = self.followers - 1
         d1 = self.history * self.channels
         d2 = d1 if self.kind == "set" else d1 * k
@@ -72,8 +79,9 @@ class OnboardNet:
                 if w.ndim != 2 or w.shape[0] != d or b.shape != (w.shape[1],):
                     raise UserError(f"{source}: {name} layer {i} has shape {w.shape} / {b.shape}, expected ({d}, n) / (n,)")
                 d = w.shape[1]
-            if d != 3:
-                raise UserError(f"{source}: {name} ends with {d} outputs, expected 3")
+            want = self.outputs if name == "f2" and self.kind == "set" else 3
+            if d != want:
+                raise UserError(f"{source}: {name} ends with {d} outputs, expected {want}")
         if self.mean.shape != (self.channels,) or self.std.shape != (self.channels,):
             raise UserError(f"{source}: normalisation has shape {self.mean.shape}, expected ({self.channels},)")
         self.lost = np.zeros(self.channels, np.float32)  # encoded lost reading (before standardisation)
@@ -145,10 +153,13 @@ class OnboardNet:
         ok = self._encode(neighbours, s.enc_nb)  # (B, K, H)
         mig = self._mlp(s.enc_lead.reshape(b, h * c), self.f1, s.h1)
         if self.kind == "set":
-            per = self._mlp(s.enc_nb.reshape(b * k, h * c), self.f2, s.h2).reshape(b, k, 3)
+            per = self._mlp(s.enc_nb.reshape(b * k, h * c), self.f2, s.h2).reshape(b, k, self.outputs)
             got = ok[:, :, -1].astype(np.float32)  # (B, K) newest reading received
+            total = np.matmul(got[:, None, :], per[..., 3:])[:, 0] if self.outputs == 6 else None  # sum part
             got /= np.maximum(got.sum(axis=1, keepdims=True), 1.0)
-            rey = np.matmul(got[:, None, :], per, out=s.out[:, None, :])[:, 0]  # mean over received
+            rey = np.matmul(got[:, None, :], per[..., :3], out=s.out[:, None, :])[:, 0]  # mean over received
+            if total is not None:
+                rey += total
         else:
             x = np.ascontiguousarray(s.enc_nb.transpose(0, 2, 1, 3)).reshape(b, -1)  # time-major (H, K, C)
             rey = self._mlp(x, self.f2, s.h2)
@@ -186,16 +197,20 @@ class OnboardNet:
             np.sin(raw[AZ], out=sc.sin)
             np.cos(raw[AZ], out=raw[AZ])
         mig = self._mlp(sc.lead, plan.f1, sc.h1, feature_major=True)  # (3, B)
-        per = self._mlp(sc.nb, plan.f2, sc.h2, feature_major=True).reshape(3, s - 1, b)
+        per = self._mlp(sc.nb, plan.f2, sc.h2, feature_major=True).reshape(self.outputs, s - 1, b)
         got = sc.got  # (K, B) newest reading received, weights of the mean
         np.copyto(got, ok[-1, 1:])
         if keep is not None:
             got *= keep
-        got /= np.maximum(got.sum(axis=0), 1.0)
         a, tmp = sc.a, sc.tmp
         np.copyto(a, mig)
+        if self.outputs == 6:  # split / mean+sum: the last 3 outputs add up over received neighbours
+            for k in range(s - 1):
+                np.multiply(per[3:, k], got[k], out=tmp)
+                a += tmp
+        got /= np.maximum(got.sum(axis=0), 1.0)
         for k in range(s - 1):  # mean over received neighbours (eq. 2-3 divide by |N_i|)
-            np.multiply(per[:, k], got[k], out=tmp)
+            np.multiply(per[:3, k], got[k], out=tmp)
             a += tmp
         if not np.isfinite(a).all():
             a[~np.isfinite(a)] = 0.0
@@ -294,9 +309,13 @@ class OnboardNet:
         x = self._mlp(p.x, p.layers, p.bufs)
         got = ok[1:, -1]  # (K,) newest reading received
         n = max(int(np.count_nonzero(got)), 1)
-        rx, ry, rz = (got.astype(np.float32) @ x[1:, 3:]).tolist()
+        g = got.astype(np.float32)
+        rx, ry, rz = (g @ x[1:, 3:6]).tolist()
         mx, my, mz = x[0, :3].tolist()
         vx, vy, vz = mx + rx / n, my + ry / n, mz + rz / n
+        if self.outputs == 6:  # split / mean+sum: plus the sum of the last 3 outputs
+            sx, sy, sz = (g @ x[1:, 6:9]).tolist()
+            vx, vy, vz = vx + sx, vy + sy, vz + sz
         if not (math.isfinite(vx) and math.isfinite(vy) and math.isfinite(vz)):
             vx, vy, vz = (v if math.isfinite(v) else 0.0 for v in (vx, vy, vz))
         k = min(1.0, (self.vmax_ms if vmax_ms is None else vmax_ms) / max(math.sqrt(vx * vx + vy * vy + vz * vz), 1e-12))

@@ -29,9 +29,9 @@ def net_arrays(net: I2SLNet) -> dict[str, np.ndarray]:
 
 def export_net(path: str | Path, net: I2SLNet, model_cfg: ModelConfig, *, vmax_ms: float, source: dict) -> Path:
     """Write ``net`` as a controller file at ``path`` (atomic); ``source`` says where it came from."""
-    if model_cfg.pooling != "mean":  # the torch-free controller (i2sl.control.onboard) pools by the mean only
+    if model_cfg.pooling == "sum":  # the torch-free controller (i2sl.control.onboard) has no pure sum
         raise UserError(f"model.pooling={model_cfg.pooling}: the onboard controller file supports "
-                        "model.pooling=mean only")
+                        "model.pooling=mean, split and mean+sum")
     meta = {"model": dict(model_cfg.__dict__), "layout": net.layout.to_dict(), "vmax_ms": float(vmax_ms),
             "source": source}
     return save_controller(path, net_arrays(net), meta)

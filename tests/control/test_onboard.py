@@ -29,8 +29,10 @@ from i2sl.workflow.build import world_from_config
 from i2sl.workflow.seeding import derive_rng
 
 TOL = 1e-5  # the issue's bar: max abs difference of the commands [m/s]
-MODELS = {  # (name, encoding, activation, hidden, layers): the default set model, the paper's, a distilled-size one
+MODELS = {  # (name, encoding, activation, hidden, layers[, pooling]): the default set model, the paper's, a distilled-size one
     "set": ("set", "sincos", "silu", 128, 2),
+    "set-split": ("set", "sincos", "silu", 32, 2, "split"),  # F2's mean part plus its sum part
+    "tiny-mean+sum": ("set", "raw", "tanh", 16, 1, "mean+sum"),
     "paper": ("paper", "raw", "sigmoid", 64, 2),
     "tiny": ("set", "sincos", "relu", 16, 2),
     "tiny-raw-1layer": ("set", "raw", "tanh", 24, 1),
@@ -65,9 +67,10 @@ def recorded() -> np.ndarray:
 
 
 def _net(key: str, windows: np.ndarray, seed: int = 0) -> tuple[I2SLNet, ModelConfig]:
-    name, enc, act, hidden, layers = MODELS[key]
+    name, enc, act, hidden, layers, *pooling = MODELS[key]
     torch.manual_seed(seed)
-    cfg = ModelConfig(name=name, hidden=hidden, layers=layers, activation=act, dropout=0.0, angle_encoding=enc)
+    cfg = ModelConfig(name=name, hidden=hidden, layers=layers, activation=act, dropout=0.0, angle_encoding=enc,
+                      pooling=pooling[0] if pooling else "mean")
     f = windows.shape[2]  # (T, E, F, H, N, 4)
     net = I2SLNet(cfg, FeatureLayout(encoding=enc, history=5, followers=f, floor_dbm=-105.0))
     flat = torch.from_numpy(windows[..., -1, :, :].reshape(-1, windows.shape[-2], 4))  # newest readings
@@ -96,8 +99,9 @@ def test_exported_commands_match_torch_on_recorded_windows(key, recorded, tmp_pa
     assert moving > 0  # the commands compared are not all zero
 
 
-def test_one_follower_path_matches_the_batch(recorded, tmp_path) -> None:
-    net, cfg = _net("tiny", recorded)
+@pytest.mark.parametrize("key", ["tiny", "set-split"])
+def test_one_follower_path_matches_the_batch(key, recorded, tmp_path) -> None:
+    net, cfg = _net(key, recorded)
     on = load_onboard_net(_export(tmp_path, net, cfg))
     w = recorded[len(recorded) // 2]  # (E, F, H, N, 4)
     batch = OnboardController(on, 2.0).command(ReadingWindow(w))

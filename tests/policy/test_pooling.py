@@ -108,6 +108,6 @@ def test_bad_pooling_and_paper_pooling_are_refused(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="applies to model=set only"):
         ModelConfig(name="paper", pooling="sum")
     cfg = ModelConfig(name="set", hidden=16, activation="tanh", dropout=0.0, angle_encoding="sincos", pooling="sum")
-    with pytest.raises(UserError, match="supports model.pooling=mean only"):
+    with pytest.raises(UserError, match="supports model.pooling=mean, split and mean"):
         export_net(tmp_path / "c.npz", net("sum"), cfg, vmax_ms=2.0, source={})
     assert not (tmp_path / "c.npz").exists()
