@@ -188,7 +188,8 @@ def synthetic_training_data(rows: int, followers: int = 6, steps: int = 800, see
     return TrainingData(iteration=np.ones(rows, np.int64), episode=track // followers, agent=track % followers + 1,
                         step=k % steps, leader=lead, neighbours=nb,
                         label_migration=rng.normal(size=(rows, 3)).astype(np.float32),
-                        label_reynolds=rng.normal(size=(rows, 3)).astype(np.float32))
+                        label_reynolds=rng.normal(size=(rows, 3)).astype(np.float32),
+                        label_reynolds_sum=rng.normal(size=(rows, 3)).astype(np.float32))  # model.pooling=split
 
 
 def training(rows: int, batch_size: int, *, model: str = "set", repeats: int = 1) -> dict:

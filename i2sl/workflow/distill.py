@@ -81,6 +81,9 @@ def run_distill(cfg: I2SLConfig, config: dict, on_round: Callable[[int], None] |
     from i2sl.workflow.train import load_training_data
 
     t0 = time.monotonic()
+    if cfg.model.pooling == "split":
+        raise UserError("model.pooling=split: the distilled student is fitted to one F2 label (the teacher's or "
+                        "the expert's total); distill with model.pooling=mean (model=tiny does)")
     it = cfg.iteration.index
     teacher_file = model_path(cfg.paths.models, it)
     if not teacher_file.is_file():
