@@ -40,11 +40,11 @@ def main() -> None:
         ctrl.reset(1)
         rows = []
 
-        def sink(r) -> None:  # noqa: ANN001 - a StepRecord
+        def sink(r, rows=rows, dt=cfg.sim.control_dt) -> None:  # noqa: ANN001 - a StepRecord
             if r.k % 100 == 0:
                 lost = r.readings[0, :, 0, 3] <= 0.5  # (F,) this step's reading of the leader
                 d = np.linalg.norm(r.pos[0, 1:] - r.pos[0, :1], axis=-1)
-                rows.append((r.k * cfg.sim.control_dt, d.max(), np.median(d), lost.mean(),
+                rows.append((r.k * dt, d.max(), np.median(d), lost.mean(),
                              d[lost].min() if lost.any() else float("nan")))
 
         run_flights(world, controller_policy(ctrl), start, rng, history=getattr(ctrl, "history", 5),
