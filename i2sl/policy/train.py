@@ -152,12 +152,16 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
     y_r = torch.from_numpy(_clip(data.label_reynolds, tc.label_clip_ms).astype(np.float32)).to(device)
     row_w = close_weights(data.label_reynolds, tc.close_weight, tc.close_label_ms).to(device)  # (R,)
     split = model_cfg.pooling == "split"
+    if tc.repel_weight > 0 and not split:
+        raise ValueError("trainer.repel_weight needs model.pooling=split (it weighs F2's sum part)")
     if split:  # F2's sum part and mean part, each against its own label
         if data.label_reynolds_sum is None:
             raise ValueError("model.pooling=split needs label_reynolds_sum")
         y_s = torch.from_numpy(_clip(data.label_reynolds_sum, tc.label_clip_ms).astype(np.float32)).to(device)
         y_a = torch.from_numpy(_clip(data.label_reynolds - data.label_reynolds_sum,
                                      tc.label_clip_ms).astype(np.float32)).to(device)
+        n_s = y_s.norm(dim=-1, keepdim=True)  # (R, 1) |sum label|
+        u_s = y_s / n_s.clamp(min=1e-9)  # (R, 3) its direction (0 where the label is 0)
     if init is not None:
         net = copy.deepcopy(init)
     else:
@@ -202,6 +206,9 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
                                                                  net.window_received(got, w, rows))
                 err_m = ((mig.float() - y_m[rows]) ** 2).sum(-1)  # (B,)
                 err_r = ((part_a.float() - y_a[rows]) ** 2).sum(-1) + ((part_s.float() - y_s[rows]) ** 2).sum(-1)
+                if tc.repel_weight > 0:  # a repulsion weaker than the label's costs more than a stronger one
+                    short = torch.relu(n_s[rows, 0] - (part_s.float() * u_s[rows]).sum(-1))  # (B,)
+                    err_r = err_r + tc.repel_weight * short**2
                 wb = row_w[rows] / row_w[rows].sum()  # uniform 1/B unless trainer.close_weight
                 loss = (err_m * wb).sum() + (err_r * wb).sum()
             else:

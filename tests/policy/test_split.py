@@ -114,3 +114,25 @@ def test_sum_label_of_the_other_experts(expert: str) -> None:
     out = expert_command(FlockingConfig(expert=expert), pos, vel)
     want = np.zeros_like(out.reynolds) if expert == "reynolds" else out.reynolds  # eq. 2-3 divide by |N_i|
     np.testing.assert_array_equal(out.reynolds_sum, want)
+
+
+def test_repel_weight_biases_an_unpredictable_repulsion_upward() -> None:
+    """The sum label is 1 m/s along x plus noise the readings cannot predict: the plain loss fits its
+    mean, trainer.repel_weight (a shortfall costs more) fits above it."""
+    data, _, m = synthetic(4000, 5, seed=5)
+    rng = np.random.default_rng(6)
+    s = np.zeros((len(data), 3), np.float32)
+    s[:, 0] = 1.0 + 0.5 * rng.standard_normal(len(data))
+    data.label_reynolds_sum, data.label_reynolds = s, (s + m).astype(np.float32)
+    model = ModelConfig(name="set", history=1, hidden=16, layers=1, activation="silu", dropout=0.0,
+                        angle_encoding="sincos", pooling="split")
+    layout = FeatureLayout(encoding="sincos", history=1, followers=6, floor_dbm=FLOOR)
+    out = {}
+    for w in (0.0, 4.0):
+        trainer = TrainerConfig(lr=3e-3, batch_size=64, max_epochs=6, patience=6, threads=1, repel_weight=w)
+        net = train_model(data, model, trainer, layout, seed=0).net
+        with torch.no_grad():
+            _, rey = net(torch.from_numpy(data.leader)[:, None], torch.from_numpy(data.neighbours)[:, :, None])
+        out[w] = float((rey[:, 0] - torch.from_numpy(m[:, 0]).float()).mean())  # the sum part along x
+    assert abs(out[0.0] - 1.0) < 0.1
+    assert out[4.0] > out[0.0] + 0.08  # (the optimum of this loss is ≈ +0.3 m/s; 6 epochs get a third of it)
