@@ -200,8 +200,6 @@ class I2SLConfig:
               "leader.climb_band_m", self.leader.climb_band_m,
               f"must be < sim.takeoff_altitude_m={self.sim.takeoff_altitude_m} (a descent would reach the ground)")
         self.faults.check_swarm(self.swarm.followers, self.experiment.max_duration_s)
-        check(self.trainer.repel_weight == 0 or self.model.pooling == "split", "trainer.repel_weight",
-              self.trainer.repel_weight, f"weighs F2's sum part: needs model.pooling=split (not {self.model.pooling})")
 
 
 def register() -> None:

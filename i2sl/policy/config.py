@@ -68,7 +68,7 @@ class TrainerConfig:
     warm_max_epochs: int = 0  # epoch cap when warm-starting from the previous iteration's model (0: max_epochs)
     close_weight: float = 0.0  # extra loss weight of close encounters: a row whose Reynolds label exceeds close_label_ms weighs 1 + close_weight (0 = off)
     close_label_ms: float = 1.0  # Reynolds-label norm that marks a close encounter [m/s] (reynolds_safe: 3 m^2/s / d, i.e. d < 3 m for one neighbour)
-    repel_weight: float = 0.0  # model.pooling=split: extra loss on F2's sum part falling short of its label along the label's direction, w * relu(|y| - p . y/|y|)^2 (risk-averse repulsion; 0 = off)
+    repel_weight: float = 0.0  # extra loss on F2's sum part falling short of its label along the label's direction, w * relu(|y| - p . y/|y|)^2 (risk-averse repulsion; 0 = off); only model.pooling=split has a sum part, other poolings train as with 0
 
     def __post_init__(self) -> None:
         check(self.lr > 0, "trainer.lr", self.lr, "must be > 0")

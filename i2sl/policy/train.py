@@ -152,8 +152,6 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
     y_r = torch.from_numpy(_clip(data.label_reynolds, tc.label_clip_ms).astype(np.float32)).to(device)
     row_w = close_weights(data.label_reynolds, tc.close_weight, tc.close_label_ms).to(device)  # (R,)
     split = model_cfg.pooling == "split"
-    if tc.repel_weight > 0 and not split:
-        raise ValueError("trainer.repel_weight needs model.pooling=split (it weighs F2's sum part)")
     if split:  # F2's sum part and mean part, each against its own label
         if data.label_reynolds_sum is None:
             raise ValueError("model.pooling=split needs label_reynolds_sum")
