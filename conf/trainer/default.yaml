@@ -14,7 +14,7 @@ val_fraction: 0.2
 val_samples: 65536
 threads: 1
 # Risk-averse repulsion (model.pooling=split only, the pooling with a sum part): a separation short
-# of its label costs 1 + 4 times more. Under sensor=realistic it took iteration 5 from 10/120 flights
-# with a collision to 0/120; under the paper radio the bar holds as without it (README, "Learning
-# under these radios").
-repel_weight: 4.0
+# of its label costs 1 + 8 times more. Under sensor=realistic it takes iteration 5 from 10/120 flights
+# with a collision to 0/120 and meets the bar in every cell (4: 0/120, one cell's d_min -29 %); under
+# the paper radio the bar holds as without it (README, "Learning under these radios").
+repel_weight: 8.0
