@@ -14,7 +14,8 @@ val_fraction: 0.2
 val_samples: 65536
 threads: 1
 # Risk-averse repulsion (model.pooling=split only, the pooling with a sum part): a separation short
-# of its label costs 1 + 8 times more. Under sensor=realistic it takes iteration 5 from 10/120 flights
-# with a collision to 0/120 and meets the bar in every cell (4: 0/120, one cell's d_min -29 %); under
-# the paper radio the bar holds as without it (README, "Learning under these radios").
-repel_weight: 8.0
+# of its label costs 1 + 32 times more. Under sensor=realistic it takes iteration 5 from 10/120 flights
+# with a collision to 0/120 and meets the bar in every cell of iterations 4 and 5 with the worst
+# random-spawn d_min at -19 % (8: 0/120, -24 %; 64: -12 % but d_max +19 %, and iteration 4 misses it);
+# under the paper radio and uwb the bar holds as without it (README, "Learning under these radios").
+repel_weight: 32.0
