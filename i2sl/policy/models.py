@@ -82,6 +82,7 @@ class I2SLNet(nn.Module):
         mean = s.sum(dim=dim) / g.sum(dim=dim).clamp(min=1)[..., None]  # over received neighbours
         if self.pooling == "mean":
             return mean
+        # not pool_parts: its sum over the sliced outputs rounds differently, and flights are chaotic
         return mean[..., :3] + s[..., 3:].sum(dim=dim)
 
     def pool_parts(self, per: torch.Tensor, got: torch.Tensor, dim: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -109,23 +110,21 @@ class I2SLNet(nn.Module):
         The training loop gathers windows straight into this layout (one contiguous gather per
         batch, no transpose copy); the result equals ``heads`` on the transposed inputs.
         """
-        b = leader.shape[0]
         if self.kind == "paper":
             return self.heads(leader, neighbours_k.transpose(0, 1), got_k.transpose(0, 1))
-        mig = self.f1(leader.reshape(b, -1))
-        k = neighbours_k.shape[0]
-        per = self.f2(neighbours_k.reshape(k * b, -1)).reshape(k, b, -1)  # (K, B, 3|6)
+        mig, per = self._set_kmajor(leader, neighbours_k)
         return mig, self.pool(per, got_k, dim=0)
 
     def split_heads_kmajor(self, leader: torch.Tensor, neighbours_k: torch.Tensor,
                            got_k: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """:meth:`heads_kmajor` of a ``split`` net with F2's parts apart: (migration, mean part, sum part)."""
-        b = leader.shape[0]
-        mig = self.f1(leader.reshape(b, -1))
-        k = neighbours_k.shape[0]
-        per = self.f2(neighbours_k.reshape(k * b, -1)).reshape(k, b, -1)  # (K, B, 6)
-        mean, total = self.pool_parts(per, got_k, dim=0)
-        return mig, mean, total
+        mig, per = self._set_kmajor(leader, neighbours_k)
+        return (mig, *self.pool_parts(per, got_k, dim=0))
+
+    def _set_kmajor(self, leader: torch.Tensor, neighbours_k: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """F1 (B, 3) and the set F2's unpooled per-neighbour outputs (K, B, 3|6), neighbours first."""
+        b, k = leader.shape[0], neighbours_k.shape[0]
+        return self.f1(leader.reshape(b, -1)), self.f2(neighbours_k.reshape(k * b, -1)).reshape(k, b, -1)
 
     def forward(self, leader: torch.Tensor, neighbours: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(migration (B, 3), reynolds (B, 3)) velocities [m/s] from raw readings."""
