@@ -6,7 +6,8 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 I2SL   := $(BIN)/i2sl
 STAMP  := $(VENV)/.installed
-BENCH_STAMP := $(VENV)/.installed-bench
+# Every distribution of the venv, pinned (core + dev + bench + cluster): `make lock` refreshes it.
+LOCK   := requirements/lock.txt
 ITERATIONS ?= 3
 OVR ?=
 SCALE ?= small
@@ -14,39 +15,75 @@ N ?=
 # ITERATIONS, OVR, SCALE, N and RUN given on the command line reach the chain's make through MAKEFLAGS.
 CHAIN_MAKE = $(MAKE) --no-print-directory -f workflows/iterations.mk I2SL=$(I2SL)
 
-.PHONY: all test lint bench venv clean zigzag iteration report chain-clean graph experts generalize large transfer rotorpy-iteration specmap
+.PHONY: all test fuzz lock fresh-check lint bench venv clean zigzag iteration report chain-clean graph experts generalize large transfer rotorpy-iteration specmap
 
 # Two jobs by default: evaluation i flies beside iteration i+1's collection and training (2 cores).
 JOBS ?= 2
 all: $(STAMP)
-	$(CHAIN_MAKE) -j$(JOBS) all
+	+$(CHAIN_MAKE) -j$(JOBS) all
 
-$(STAMP): pyproject.toml
-	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[dev]'
+# The venv is built from nothing whenever the lock or pyproject.toml changes: the installer and the
+# build backend at their locked versions first, then exactly the lock (--no-deps: nothing resolved
+# at install time), then i2sl itself, editable and built without isolation (by the locked
+# setuptools). `pip check` proves the pinned set is consistent.
+$(STAMP): $(LOCK) pyproject.toml
+	rm -rf $(VENV)
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q $$(grep -E '^(pip|setuptools|wheel)==' $(LOCK))
+	$(BIN)/python -m pip install -q --no-deps -r $(LOCK)
+	$(BIN)/python -m pip install -q --no-deps --no-build-isolation -e .
+	$(BIN)/python -m pip check
 	touch $(STAMP)
 
-# The peers the bench compares against (VMAS, RotorPy): the [bench] extra, on top of the venv.
-$(BENCH_STAMP): $(STAMP) pyproject.toml
-	$(BIN)/python -m pip install -q -e '.[bench]'
-	touch $(BENCH_STAMP)
+# Re-resolve the lock from pyproject.toml's ranges with pip-tools (in a throwaway venv): existing
+# pins are kept where they still fit; `make lock UPGRADE=1` moves every package to its newest
+# allowed release. pip-compile resolves with pip itself, so it sees this machine's CPU torch wheel.
+PIP_TOOLS ?= pip-tools==7.7.0
+UPGRADE ?=
+lock:
+	rm -rf .venv-lock
+	$(PYTHON) -m venv .venv-lock
+	.venv-lock/bin/python -m pip install -q $(PIP_TOOLS)
+	CUSTOM_COMPILE_COMMAND="make lock" .venv-lock/bin/pip-compile --quiet $(if $(UPGRADE),--upgrade) \
+		--all-extras --allow-unsafe --strip-extras --no-emit-index-url --no-emit-find-links \
+		-o $(LOCK) pyproject.toml requirements/bootstrap.in
+	rm -rf .venv-lock
 
 venv: $(STAMP)
 
+# Both cores (pytest-xdist); the 10 slowest tests are printed so that drift shows.
+TEST_JOBS ?= 2
+PYTEST_ARGS ?=
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -p no:cacheprovider
+	$(BIN)/python -m pytest -q -p no:cacheprovider -n $(TEST_JOBS) --durations=10 $(PYTEST_ARGS)
 	$(BIN)/ruff check i2sl tests
 	$(BIN)/lint-imports
+
+# The property tests (hypothesis) under the fuzz profile (tests/conftest.py): 10x the examples,
+# once per seed; three random seeds unless FUZZ_SEEDS is given. A failure names its seed.
+FUZZ_SEEDS ?= $(shell $(PYTHON) -c 'import random; print(*random.sample(range(1, 2**31), 3))')
+fuzz: $(STAMP)
+	@for s in $(FUZZ_SEEDS); do echo "fuzz: --hypothesis-seed=$$s"; \
+		$(BIN)/python -m pytest -q -p no:cacheprovider -m hypothesis --hypothesis-profile=fuzz \
+			--hypothesis-seed=$$s || { echo "fuzz: FAILED at seed $$s (again: make fuzz FUZZ_SEEDS=$$s)"; exit 1; }; \
+	done
+
+# What CI and a newcomer see: HEAD cloned into a temporary directory, the venv built there from the
+# lock with pip's cache off, `make test` run there, and the time printed.
+fresh-check:
+	@git diff --quiet HEAD || echo "fresh-check: uncommitted changes are not part of the check"
+	@tmp=$$(mktemp -d) && trap 'rm -rf "$$tmp"' EXIT && git clone -q . "$$tmp/i2sl" && cd "$$tmp/i2sl" && \
+	start=$$(date +%s) && PIP_NO_CACHE_DIR=1 $(MAKE) --no-print-directory test && \
+	echo "fresh-check: make test of $$(git rev-parse --short HEAD) in a clean clone, pip cache off: passed in $$(( $$(date +%s) - start )) s"
 
 lint: $(STAMP)
 	$(BIN)/ruff check i2sl tests
 	$(BIN)/lint-imports
 
-# Throughput table (bench/results.md + .json), with the peers installed and a `make all` into a
-# temporary directory timed in the same run. `make bench BENCH=--quick` is a smoke run.
+# Throughput table (bench/results.md + .json), with the peers (VMAS, RotorPy: in the lock) and a
+# `make all` into a temporary directory timed in the same run. `make bench BENCH=--quick` is a smoke run.
 BENCH ?=
-bench: $(BENCH_STAMP)
+bench: $(STAMP)
 	$(I2SL) bench $(BENCH)
 
 zigzag: $(STAMP)
@@ -58,37 +95,38 @@ clean:
 # The generalisation table (conf/generalize/default.yaml: F = 3..20, line and random spawns) of the
 # chain's last iteration, learned vs its expert on the same seeds: runs/generalize/generalize.md.
 GEN_OUT ?= runs/generalize
+# The new table replaces the old one only once it is complete: a failed run keeps the previous table.
 generalize: $(STAMP)
-	rm -rf $(GEN_OUT)
+	rm -rf $(dir $(GEN_OUT)).tmp-$(notdir $(GEN_OUT))-*
 	$(I2SL) generalize iteration=$(ITERATIONS) paths.models=runs/chain/models paths.datasets=runs/chain/datasets \
-		scale=$(SCALE) $(OVR) out=$(GEN_OUT)
+		scale=$(SCALE) $(OVR) out=$(GEN_OUT) overwrite=true
 
 iteration: $(STAMP)
-	$(CHAIN_MAKE) iteration
+	+$(CHAIN_MAKE) iteration
 
 report: $(STAMP)
-	$(CHAIN_MAKE) report
+	+$(CHAIN_MAKE) report
 
 # One chain per other expert (runs/expert-<x>/report/report.md): the default chain is reynolds_safe
 # (runs/chain), the paper's reynolds is `make all RUN=runs/recipe-paper OVR=recipe=paper`.
 EXPERTS ?= olfati_saber vasarhelyi
 experts: $(STAMP)
-	for x in $(EXPERTS); do $(CHAIN_MAKE) -j$(JOBS) all RUN=runs/expert-$$x OVR="flocking=$$x $(OVR)" || exit 1; done
+	+for x in $(EXPERTS); do $(CHAIN_MAKE) -j$(JOBS) all RUN=runs/expert-$$x OVR="flocking=$$x $(OVR)" || exit 1; done
 
 # The last iteration's controllers on RotorPy, with and without gusts (issue 11; after `make all`).
 transfer: $(STAMP)
-	$(CHAIN_MAKE) transfer
+	+$(CHAIN_MAKE) transfer
 
 # One more DAgger iteration collected on RotorPy (RP_SIM, RP_EPISODES), aggregated, trained, evaluated.
 rotorpy-iteration: $(STAMP)
-	$(CHAIN_MAKE) rotorpy-iteration
+	+$(CHAIN_MAKE) rotorpy-iteration
 
 # The sensor-spec map of the chain's last model (runs/chain/specmap/report.md; builds the chain's training first).
 specmap: $(STAMP)
-	$(CHAIN_MAKE) specmap
+	+$(CHAIN_MAKE) specmap
 
 chain-clean:
-	$(CHAIN_MAKE) chain-clean
+	+$(CHAIN_MAKE) chain-clean
 
 graph:
 	@$(CHAIN_MAKE) graph

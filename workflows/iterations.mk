@@ -17,7 +17,8 @@
 # ITERATIONS=4` after 3 adds iteration 4 and the report. Code changes are not tracked: `make
 # chain-clean` starts over. Each stamp holds the path its command printed (`output: <path>`) and is
 # written only after the command succeeded; a killed collect continues from its finished shards
-# (--resume), a killed evaluation or zigzag starts its directory afresh.
+# (--resume), a killed evaluation or zigzag leaves the previous directory in place
+# (overwrite=true: the new one replaces it only once complete).
 #
 # `make -j2` runs the zigzag beside iteration 1, and evaluation i beside iteration i+1's collect,
 # aggregate and train: they share only the run ledger (record files created exclusively, index
@@ -97,8 +98,8 @@ chain-clean:
 	rm -rf $(RUN)
 
 $(RUN)/zigzag.done: $(call conf_of,1) $(PARAMS)
-	@rm -rf $(RUN)/zigzag-oracle $(RUN)/.tmp-zigzag-oracle-*
-	$(I2SL) zigzag controller=oracle out=$(RUN)/zigzag-oracle $(CHAIN) $(OVR) | tee $@.log
+	@rm -rf $(RUN)/.tmp-zigzag-oracle-*
+	$(I2SL) zigzag controller=oracle out=$(RUN)/zigzag-oracle overwrite=true $(CHAIN) $(OVR) | tee $@.log
 	$(finish)
 
 # The last iteration's evaluation is on the critical path with nothing beside it: its cells fly
@@ -124,8 +125,8 @@ $(RUN)/iter$(1)/train.done: $(RUN)/iter$(1)/aggregate.done $(if $(filter-out 0,$
 	$$(finish)
 
 $(RUN)/iter$(1)/evaluate.done: $(RUN)/iter$(1)/train.done $(call conf_of,$(1)) $(PARAMS)
-	@rm -rf $(RUN)/eval-iter$(1) $(RUN)/.tmp-eval-iter$(1)-*
-	$(I2SL) evaluate iteration=$(1) out=$(RUN)/eval-iter$(1) $$(CHAIN) $(call eval_args,$(1)) $$(OVR) | tee $$@.log
+	@rm -rf $(RUN)/.tmp-eval-iter$(1)-*
+	$(I2SL) evaluate iteration=$(1) out=$(RUN)/eval-iter$(1) overwrite=true $$(CHAIN) $(call eval_args,$(1)) $$(OVR) | tee $$@.log
 	$$(finish)
 endef
 $(foreach i,$(ITERS),$(eval $(call iteration_rules,$(i),$(call prev,$(i)))))
@@ -143,8 +144,8 @@ TRANSFER         ?= [rotorpy,rotorpy_gusty]
 TRANSFER_FLIGHTS ?= 4
 transfer: $(RUN)/transfer.done
 $(RUN)/transfer.done: $(RUN)/iter$(ITERATIONS)/train.done $(call conf_of,$(ITERATIONS)) $(PARAMS)
-	@rm -rf $(RUN)/transfer-iter$(ITERATIONS) $(RUN)/.tmp-transfer-iter$(ITERATIONS)-*
-	$(I2SL) evaluate iteration=$(ITERATIONS) out=$(RUN)/transfer-iter$(ITERATIONS) 'evaluate.controllers=[learned,oracle,inverted]' \
+	@rm -rf $(RUN)/.tmp-transfer-iter$(ITERATIONS)-*
+	$(I2SL) evaluate iteration=$(ITERATIONS) out=$(RUN)/transfer-iter$(ITERATIONS) overwrite=true 'evaluate.controllers=[learned,oracle,inverted]' \
 		'evaluate.transfer=$(TRANSFER)' evaluate.transfer_flights=$(TRANSFER_FLIGHTS) $(CHAIN) $(OVR) | tee $@.log
 	$(finish)
 
@@ -169,8 +170,8 @@ $(RP_DIR)/train.done: $(RP_DIR)/aggregate.done
 	$(I2SL) train iteration=$(RP_ITER) $(CHAIN) $(OVR) | tee $@.log
 	$(finish)
 $(RP_DIR)/evaluate.done: $(RP_DIR)/train.done
-	@rm -rf $(RP_DIR)/eval $(RUN)/.tmp-eval-*
-	$(I2SL) evaluate iteration=$(RP_ITER) out=$(RP_DIR)/eval 'evaluate.controllers=[learned,oracle,inverted]' \
+	@rm -rf $(RP_DIR)/.tmp-eval-*
+	$(I2SL) evaluate iteration=$(RP_ITER) out=$(RP_DIR)/eval overwrite=true 'evaluate.controllers=[learned,oracle,inverted]' \
 		'evaluate.transfer=$(TRANSFER)' evaluate.transfer_flights=$(TRANSFER_FLIGHTS) $(CHAIN) $(OVR) | tee $@.log
 	$(finish)
 
@@ -179,8 +180,8 @@ SPECMAP_ITER ?= $(ITERATIONS)
 .PHONY: specmap
 specmap: $(RUN)/specmap.done
 $(RUN)/specmap.done: $(RUN)/iter$(SPECMAP_ITER)/train.done $(call conf_of,$(SPECMAP_ITER)) $(wildcard $(CONF)/specmap/*.yaml) $(PARAMS)
-	@rm -rf $(RUN)/specmap $(RUN)/.tmp-specmap-*
-	$(I2SL) specmap iteration=$(SPECMAP_ITER) out=$(RUN)/specmap $(CHAIN) $(OVR) | tee $@.log
+	@rm -rf $(RUN)/.tmp-specmap-*
+	$(I2SL) specmap iteration=$(SPECMAP_ITER) out=$(RUN)/specmap overwrite=true $(CHAIN) $(OVR) | tee $@.log
 	$(finish)
 
 # Every stamp with what it depends on, read from make's own rule database (conf files folded).

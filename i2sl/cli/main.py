@@ -49,7 +49,7 @@ def zigzag(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
 
     def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
         final = out_dir(cfg, run)
-        with atomic_dir(final) as tmp, progress_bar(f"{cfg.experiment.name} x{cfg.experiment.flights}", None) as bar:
+        with atomic_dir(final, overwrite=cfg.overwrite) as tmp, progress_bar(f"{cfg.experiment.name} x{cfg.experiment.flights}", None) as bar:
             task = bar.add_task("fly", total=None)
             m = run_flights_command(cfg, config_yaml, tmp, on_progress=lambda k: bar.update(task, completed=k + 1))
         run.add_output("flights", final)
@@ -74,7 +74,7 @@ def fidelity(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
 
     def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
         final = out_dir(cfg, run)
-        with atomic_dir(final) as tmp:
+        with atomic_dir(final, overwrite=cfg.overwrite) as tmp:
             (tmp / "config.yaml").write_text(config_yaml)
             s = run_fidelity(cfg, tmp, on_progress=lambda what: console.print(f"flying {what}"))
         run.add_output("fidelity", final)
@@ -191,7 +191,7 @@ def _evaluate_body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
     ev = cfg.evaluate
     cells = len(ev.experiments) * (len(ev.spawns) * len(ev.controllers)
                                    + len(transfer) * len(ev.transfer_spawns))
-    with atomic_dir(final) as tmp, progress_bar(f"evaluate iteration {cfg.iteration.index}", cells) as bar:
+    with atomic_dir(final, overwrite=cfg.overwrite) as tmp, progress_bar(f"evaluate iteration {cfg.iteration.index}", cells) as bar:
         task = bar.add_task("cells", total=cells)
         r = run_evaluate(cfg, config_yaml, tmp, on_progress=lambda _: bar.advance(task), shown_as=final,
                          sim_name=sim_choice(overrides), transfer=transfer)
@@ -281,7 +281,7 @@ def generalize(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
     def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
         final = out_dir(cfg, run)
         total = len(cfg.generalize.selected()) * len(cfg.generalize.controllers)
-        with atomic_dir(final) as tmp, progress_bar(f"generalize iteration {cfg.iteration.index}", total) as bar:
+        with atomic_dir(final, overwrite=cfg.overwrite) as tmp, progress_bar(f"generalize iteration {cfg.iteration.index}", total) as bar:
             task = bar.add_task("cells", total=total)
             r = run_generalize(cfg, list(overrides or []), config_yaml, tmp, on_progress=lambda _: bar.advance(task))
         run.add_output("generalize", final)
@@ -322,7 +322,7 @@ def specmap(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
         final = out_dir(cfg, run)
         sm = cfg.specmap
         cells = len(sm.controllers) * len(sm.range_sigmas) * len(sm.aoa_sigmas_deg)
-        with atomic_dir(final) as tmp, progress_bar(f"specmap iteration {cfg.iteration.index}", cells) as bar:
+        with atomic_dir(final, overwrite=cfg.overwrite) as tmp, progress_bar(f"specmap iteration {cfg.iteration.index}", cells) as bar:
             task = bar.add_task("cells", total=cells)
             r = run_specmap(cfg, config_yaml, tmp, on_progress=lambda _: bar.advance(task))
         run.add_output("specmap", final)

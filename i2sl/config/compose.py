@@ -8,6 +8,7 @@ override parser, since compose has no ``--multirun``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import math
 import os
@@ -43,8 +44,16 @@ def _defaults_entries(path: Path) -> list[tuple[str, str]]:
     """``(key, option)`` of the group entries in a yaml file's defaults list (none: [])."""
     if not path.is_file():
         return []
+    return list(_defaults_entries_of(path, path.stat().st_mtime_ns))
+
+
+@functools.lru_cache(maxsize=512)
+def _defaults_entries_of(path: Path, mtime_ns: int) -> tuple[tuple[str, str], ...]:
+    """:func:`_defaults_entries` of one version of a file (every command's ``--help`` epilog reads
+    the same files when the CLI starts: parsed once, not once per command)."""
+    del mtime_ns  # part of the cache key only: an edited file is read again
     entries = OmegaConf.to_container(OmegaConf.load(path)).get("defaults", [])  # type: ignore[union-attr]
-    return [(str(k).strip(), str(v)) for e in entries if isinstance(e, dict) for k, v in e.items()]
+    return tuple((str(k).strip(), str(v)) for e in entries if isinstance(e, dict) for k, v in e.items())
 
 
 def config_groups(defaults: list[str] | None = None) -> list[tuple[str, list[str], str | None]]:

@@ -172,6 +172,7 @@ class I2SLConfig:
 
     seed: int = 0  # root seed; every generator is derived from it with SeedSequence.spawn
     out: str | None = None  # output directory of the command (default: runs/<run id>/)
+    overwrite: bool = False  # replace an existing out= directory, only once the new one is complete
     controller: str = "oracle"  # follower controller of a flight: "oracle", "learned", "inverted", "il4mrc", "exported" or "distilled"
     sim: SimConfig = field(default_factory=SimConfig)
     swarm: SwarmConfig = field(default_factory=SwarmConfig)
@@ -203,5 +204,10 @@ class I2SLConfig:
 
 
 def register() -> None:
-    """Register the schema so ``conf/config.yaml`` can start its defaults with ``base_config``."""
-    ConfigStore.instance().store(name="base_config", node=I2SLConfig)
+    """Register the schema so ``conf/config.yaml`` can start its defaults with ``base_config``.
+
+    Once per process: building the structured node is a quarter of a compose's time.
+    """
+    store = ConfigStore.instance()
+    if "base_config.yaml" not in store.repo:
+        store.store(name="base_config", node=I2SLConfig)

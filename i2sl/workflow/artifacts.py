@@ -20,7 +20,8 @@ def atomic_dir(final: Path, *, overwrite: bool = False) -> Iterator[Path]:
     """
     final = Path(final)
     if final.exists() and not overwrite:
-        raise UserError(f"out={str(final)!r}: already exists; choose another out= or remove it")
+        raise UserError(f"out={str(final)!r}: already exists; choose another out=, or add overwrite=true "
+                        "to replace it once the new output is complete")
     final.parent.mkdir(parents=True, exist_ok=True)
     tmp = final.parent / f".tmp-{final.name}-{uuid.uuid4().hex[:8]}"
     tmp.mkdir()

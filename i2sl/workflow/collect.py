@@ -11,6 +11,8 @@ same content hash as an uninterrupted run.
 
 from __future__ import annotations
 
+import os
+
 from collections.abc import Callable
 from pathlib import Path
 
@@ -117,7 +119,8 @@ def _fly_missing(cfg: I2SLConfig, st: StagedVersion, tools: ShardTools | None, r
     # loky: fresh worker processes (no fork of a process holding torch threads); each builds
     # its own world and learner, and joblib caps each worker's BLAS/OpenMP threads.
     parallel = Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered")
-    for d in parallel(delayed(shard_job)(cfg, s, st.path, st.key, rrd_dir if s == 0 else None) for s in todo):
+    me = os.getpid()  # the workers' parent: they exit when it dies
+    for d in parallel(delayed(shard_job)(cfg, s, st.path, st.key, rrd_dir if s == 0 else None, me) for s in todo):
         st.done[d["shard"]] = d
         finished += d["episodes"][1] - d["episodes"][0]
         if on_progress is not None:

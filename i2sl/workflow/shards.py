@@ -45,7 +45,7 @@ __all__ = ["EXECUTED", "ShardTools", "collect_shard", "code_fingerprint", "key_m
 
 EXECUTED = ("expert", "learner", "hold", "blend")
 # keys that change where outputs go or how shards are scheduled, never the rows
-_NOT_DATA = ("out", "paths", "evaluate", "report")
+_NOT_DATA = ("out", "overwrite", "paths", "evaluate", "report")
 _NOT_DATA_COLLECT = ("jobs", "rrd_episodes", "shard")
 
 
@@ -196,14 +196,20 @@ def pad_neighbours(obs: np.ndarray, k: int, floor_dbm: float) -> np.ndarray:
 _WATCHED: list[int] = []  # the parent pid a worker process already watches
 
 
-def _exit_with_parent() -> None:
+def _exit_with_parent(parent: int) -> None:
     """In a worker process: exit at once when the process that started it dies (e.g. SIGKILL).
 
     Orphaned loky workers would otherwise finish every shard already queued to them, using
     the CPU for a collection nobody waits for. Their half-written shard dirs are removed by the
     next run (:meth:`i2sl.data.staging.Staging.clean_dead_writers`).
+
+    Args:
+        parent: the pid of the collecting process, sent with the job. A worker that starts its
+            first job after that process died (it was still starting up) has been re-parented
+            already: it exits before flying anything, instead of watching its new parent.
     """
-    parent = os.getppid()
+    if os.getppid() != parent:
+        os._exit(1)
     if _WATCHED == [parent]:
         return
     _WATCHED[:] = [parent]
@@ -216,9 +222,9 @@ def _exit_with_parent() -> None:
     threading.Thread(target=watch, daemon=True, name="i2sl-exit-with-parent").start()
 
 
-def shard_job(cfg: I2SLConfig, shard: int, staging: Path, key: str, rrd_dir: Path | None) -> dict:
-    """:func:`collect_shard` in a joblib worker process: builds its own tools, dies with its parent."""
-    _exit_with_parent()
+def shard_job(cfg: I2SLConfig, shard: int, staging: Path, key: str, rrd_dir: Path | None, parent: int) -> dict:
+    """:func:`collect_shard` in a joblib worker process: builds its own tools, dies with ``parent``."""
+    _exit_with_parent(parent)
     return collect_shard(cfg, shard, staging, key, rrd_dir=rrd_dir)
 
 

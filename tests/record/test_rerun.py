@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -113,15 +112,31 @@ def test_flight_out_of_range(tmp_path: Path, flight_log) -> None:
         write_flight_rrd(tmp_path / "x.rrd", flight_log, flight_log.flights)
 
 
-def test_seven_agents_two_thousand_steps_is_fast(tmp_path: Path, make_flight_log) -> None:
-    log = make_flight_log(t_steps=2000, flights=1, agents=7, dead_tail=0)
-    write_flight_rrd(tmp_path / "warm.rrd", log, 0)  # first call pays one-off lazy imports
-    start = time.perf_counter()
-    path = write_flight_rrd(tmp_path / "big.rrd", log, 0)
-    elapsed = time.perf_counter() - start
-    # a per-step rr.log loop takes several seconds here; columnar writing ~0.05 s
-    assert elapsed < 1.0, f"writing took {elapsed:.2f} s"
-    assert sum(c.num_rows for c in _temporal_chunks(path)["/world/agents"]) == 2000
+def test_writing_is_columnar_so_its_cost_does_not_grow_with_the_steps(tmp_path: Path, make_flight_log,
+                                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """A 2,000-step flight takes as many SDK calls as a 50-step one (speed itself: `make bench`).
+
+    A per-step ``rr.log`` loop (seconds for 2,000 steps) would take one call per step and entity.
+    """
+    import rerun as rr
+
+    calls: list[str] = []
+    for name in ("log", "send_columns", "set_time"):
+        orig = getattr(rr.RecordingStream, name)
+
+        def spy(self, *a, _orig=orig, _name=name, **k):  # noqa: ANN001, ANN002, ANN003, ANN202
+            calls.append(_name)
+            return _orig(self, *a, **k)
+
+        monkeypatch.setattr(rr.RecordingStream, name, spy)
+    counts = {}
+    for steps in (50, 2000):
+        calls.clear()
+        path = write_flight_rrd(tmp_path / f"t{steps}.rrd", make_flight_log(t_steps=steps, flights=1, agents=7,
+                                                                           dead_tail=0), 0)
+        counts[steps] = len(calls)
+        assert sum(c.num_rows for c in _temporal_chunks(path)["/world/agents"]) == steps
+    assert counts[2000] == counts[50] > 0, counts
 
 
 def test_without_readings_keeps_what_a_reviewer_needs(tmp_path: Path, flight_log) -> None:

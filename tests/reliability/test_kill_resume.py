@@ -2,7 +2,8 @@
 
 Each scenario runs ``i2sl collect`` in a real subprocess that is killed by a real signal: either
 from inside at a chosen point (a driver wraps one function to ``os.kill`` itself there, so the
-point is exact), or from outside once the first shard is on disk.
+point is exact), or from outside while the driver holds the process at a chosen point (it marks a
+file and waits), so that no scenario depends on how fast the machine collects.
 """
 
 from __future__ import annotations
@@ -24,10 +25,12 @@ REPO = Path(__file__).resolve().parents[2]
 TINY = ["iteration.episodes=8", "iteration.worlds=2", "experiment.max_duration_s=10", "collect.rrd_episodes=0",
         "collect.shards=4", "collect.chunk_steps=20"]
 
-# Wraps one function so that its n-th call sends the process `sig` (before or after the call).
+# Wraps one function so that its n-th call sends the process `sig` (before or after the call), or
+# with sig=PAUSE touches $I2SL_TEST_MARK there and waits to be killed from outside.
 DRIVER = textwrap.dedent("""
-    import os, signal, sys
-    point, n, sig = sys.argv[1], int(sys.argv[2]), getattr(signal, sys.argv[3])
+    import os, signal, sys, time
+    point, n = sys.argv[1], int(sys.argv[2])
+    sig = None if sys.argv[3] == "PAUSE" else getattr(signal, sys.argv[3])
     # as from a user's shell: a signal mask or an ignored SIGINT inherited from the test process
     # (some library of an earlier test may have left one) must not swallow the Ctrl-C under test
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
@@ -36,6 +39,10 @@ DRIVER = textwrap.dedent("""
 
     def hit():
         calls[0] += 1
+        if calls[0] == n and sig is None:
+            open(os.environ["I2SL_TEST_MARK"], "w").close()
+            while True:
+                time.sleep(1)
         if calls[0] == n:
             os.kill(os.getpid(), sig)
 
@@ -61,6 +68,14 @@ DRIVER = textwrap.dedent("""
         wrap(VersionWriter, "adopt")
     elif point == "committed":      # after the commit, before the staging area is removed
         wrap(collect, "discard_staging")
+    elif point == "worker-result":  # the parent took a worker's finished shard (collect.jobs > 1)
+        import joblib
+        run = joblib.Parallel.__call__
+        def results(self, it):
+            for d in run(self, it):
+                yield d
+                hit()
+        joblib.Parallel.__call__ = results
     from i2sl.cli.main import app
     sys.argv = ["i2sl", *sys.argv[4:]]
     app()
@@ -136,24 +151,30 @@ def _running(pid: int) -> bool:
 
 
 @pytest.mark.parametrize("jobs", [1, 2])
-def test_sigkill_from_outside_mid_collection(jobs, cli, tmp_path) -> None:
-    """Killed from outside once the first shard is on disk; with jobs=2 its workers die with it."""
-    args = [*_args(tmp_path), "experiment.max_duration_s=40", f"collect.jobs={jobs}"]
-    proc = subprocess.Popen([sys.executable, "-m", "i2sl.cli.main", *args], cwd=REPO,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 90
-    kids: list[int] = []
+def test_sigkill_from_outside_mid_collection(jobs, reference, cli, tmp_path) -> None:
+    """Killed from outside once the first shard is finished; with jobs=2 its workers die with it.
+
+    The driver holds the collection right after its first finished shard, so the kill always
+    lands mid-collection, however fast or slow the machine is.
+    """
+    args = [*_args(tmp_path), f"collect.jobs={jobs}"]
+    mark = tmp_path / "held"
+    point = "after-shard" if jobs == 1 else "worker-result"
+    log = tmp_path / "stderr.txt"
+    with log.open("w") as err:
+        proc = subprocess.Popen([sys.executable, "-c", DRIVER, point, "1", "PAUSE", *args], cwd=REPO,
+                                env={**os.environ, "I2SL_TEST_MARK": str(mark)}, stdout=subprocess.DEVNULL, stderr=err)
     try:
-        while time.monotonic() < deadline and proc.poll() is None:
-            if any((s / "shard-0000").is_dir() for s in _staging(tmp_path)):
-                kids = _children(proc.pid)
-                break
-            time.sleep(0.01)
+        while not mark.exists() and proc.poll() is None:
+            time.sleep(0.05)
+        assert proc.poll() is None, f"the collection ended before its first shard was held: {log.read_text()}"
+        kids = _children(proc.pid)
         os.kill(proc.pid, signal.SIGKILL)
     finally:
-        proc.wait(timeout=30)
-    if proc.returncode != -signal.SIGKILL:
-        pytest.skip("the collection finished before it could be killed")
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+    assert proc.returncode == -signal.SIGKILL
     assert _hashes(tmp_path) == []
     if jobs == 2:  # orphaned workers stop instead of flying the shards queued to them
         assert kids
@@ -163,10 +184,7 @@ def test_sigkill_from_outside_mid_collection(jobs, cli, tmp_path) -> None:
         assert not any(_running(k) for k in kids)
     res = cli(*args, "--resume")
     assert res.exit_code == 0, res.output
-    fresh = [a.replace(str(tmp_path / "datasets"), str(tmp_path / "fresh")) for a in args[:-1]]
-    assert cli(*fresh, "collect.jobs=1").exit_code == 0
-    assert _hashes(tmp_path) == [load_manifest(p)["content_hash"]
-                                 for _, _, p in version_dirs(tmp_path / "fresh" / "i2sl")]
+    assert _hashes(tmp_path) == [reference]  # collect.jobs changes no row
 
 
 def test_ctrl_c_stops_cleanly_and_resumes(reference, cli, tmp_path) -> None:
@@ -183,3 +201,12 @@ def test_ctrl_c_stops_cleanly_and_resumes(reference, cli, tmp_path) -> None:
 def test_resume_without_anything_to_resume_is_a_plain_collection(reference, cli, tmp_path) -> None:
     res = cli(*_args(tmp_path), "--resume")
     assert res.exit_code == 0 and _hashes(tmp_path) == [reference] and "resumed" not in res.output
+
+
+def test_a_worker_that_starts_after_its_parent_died_exits_before_flying() -> None:
+    """A loky worker still starting up when the collection is killed gets re-parented first: it
+    must not take its new parent for the collection and fly the shard it was sent."""
+    code = ("import os; from i2sl.workflow.shards import _exit_with_parent; "
+            "_exit_with_parent(os.getppid() + 1); print('flew')")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1 and "flew" not in proc.stdout, proc.stderr

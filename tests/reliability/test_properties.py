@@ -11,15 +11,23 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from i2sl.config.compose import CONF_DIR, load_config
 from i2sl.errors import ConfigError
 
-FAST = settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 FLOOR = -105.0
+
+
+def examples(n: int) -> int:
+    """``n`` examples under the deterministic profile; 10x under ``make fuzz`` (tests/conftest.py)."""
+    return n * settings.default.max_examples // 100
+
+
+# deadline, database and the seed come from the loaded profile (tests/conftest.py)
+FAST = settings(max_examples=examples(20))
 
 
 def _num(x: float) -> str:
@@ -151,10 +159,12 @@ def _controller(kind: str, seed: int, scale: float, vmax: float):
 
 
 ANY_FLOAT = st.floats(width=32, allow_nan=True, allow_infinity=True)
-READING = st.one_of(ANY_FLOAT, st.sampled_from([FLOOR, 0.0, 1.0, -1.0, 2 * np.pi, np.float32(3e38)]))
+# float32 constants: a float64 such as 2 * np.pi is not representable in a float32 array, and
+# hypothesis >= 6.1xx refuses it (InvalidArgument) instead of rounding it.
+READING = st.one_of(ANY_FLOAT, st.sampled_from([np.float32(v) for v in (FLOOR, 0.0, 1.0, -1.0, 2 * np.pi, 3e38)]))
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=examples(40))
 @given(kind=st.sampled_from(["set", "paper"]), seed=st.integers(0, 3), scale=st.sampled_from([1e-3, 1.0, 1e3]),
        vmax=st.floats(0.1, 5.0), readings=arrays(np.float32, (E, F, H, F + 1, 4), elements=READING),
        lost=arrays(np.bool_, (E, F, H, F + 1)))
@@ -171,7 +181,7 @@ def test_learned_command_is_finite_and_bounded(kind, seed, scale, vmax, readings
 # --- the simulator ------------------------------------------------------------------------------
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=examples(30))
 @given(model=st.sampled_from(["px4", "first_order"]),
        sp=arrays(np.float64, (2, 3, 3), elements=st.floats(allow_nan=True, allow_infinity=True)))
 def test_simulator_refuses_and_counts_non_finite_setpoints(model, sp) -> None:
