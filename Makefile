@@ -55,7 +55,7 @@ venv: $(STAMP)
 TEST_JOBS ?= 2
 PYTEST_ARGS ?=
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -p no:cacheprovider -n $(TEST_JOBS) --durations=10 $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -q -p no:cacheprovider -n $(TEST_JOBS) --dist loadscope --durations=10 $(PYTEST_ARGS)
 	$(BIN)/ruff check i2sl tests
 	$(BIN)/lint-imports
 

@@ -12,7 +12,6 @@ same content hash as an uninterrupted run.
 from __future__ import annotations
 
 import os
-
 from collections.abc import Callable
 from pathlib import Path
 

@@ -138,20 +138,20 @@ def _record_cell(cfg: I2SLConfig, rows: pd.DataFrame, log: FlightLog, out: Path,
                  collision_m: float) -> None:
     """The .rrd files (``evaluate.record``) and figures of one flown cell under ``out / cell_rel``;
     sets ``rows["rrd"]`` to the recordings' paths relative to ``out``."""
-    from i2sl.record import plot_distances, plot_trajectories, write_flight_rrd
+    import i2sl.record as record  # each writer's library (rerun, matplotlib) only where it is used
 
     cell = out / cell_rel
     cell.mkdir(parents=True)
     recorded = flights_to_record(record_policy(cfg), is_bad(rows).to_numpy(), rows["d_min"].to_numpy(),
                                  cfg.evaluate.max_bad_records)
     for e in recorded:
-        write_flight_rrd(cell / f"flight_{int(e):03d}.rrd", log, int(e), title=f"{title} flight {e}",
+        record.write_flight_rrd(cell / f"flight_{int(e):03d}.rrd", log, int(e), title=f"{title} flight {e}",
                          readings=cfg.evaluate.readings)
     rows["rrd"] = ""
     rows.loc[recorded, "rrd"] = [f"{cell_rel}/flight_{int(e):03d}.rrd" for e in recorded]
     if cfg.evaluate.figures:
-        plot_trajectories(cell / "trajectory.png", log, 0, title=f"{title} spawn")
-        plot_distances(cell / "distances.png", log, 0, title=f"{title} spawn", collision_m=collision_m)
+        record.plot_trajectories(cell / "trajectory.png", log, 0, title=f"{title} spawn")
+        record.plot_distances(cell / "distances.png", log, 0, title=f"{title} spawn", collision_m=collision_m)
 
 
 def _fly_or_load(cfg: I2SLConfig, exp: str, spawn: str, name: str, out: Path, cell_rel: str, tag: str) -> pd.DataFrame:

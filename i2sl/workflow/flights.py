@@ -91,11 +91,7 @@ def summarize(log: FlightLog, dt: float, seed: int) -> dict:
 def write_flight_outputs(out: Path, log: FlightLog, cfg: I2SLConfig, config_yaml: str, *, title: str,
                          rrd: bool, figures: bool) -> dict:
     """Write metrics.json, flight.parquet, .rrd, figures and config.yaml into ``out``."""
-    from i2sl.record import (  # rerun/matplotlib at the edge
-        plot_distances,
-        plot_trajectories,
-        write_flight_rrd,
-    )
+    import i2sl.record as record  # rerun and matplotlib at the edge, each only where it is used
 
     metrics = summarize(log, cfg.sim.control_dt, cfg.seed)
     (out / "config.yaml").write_text(config_yaml)
@@ -104,10 +100,10 @@ def write_flight_outputs(out: Path, log: FlightLog, cfg: I2SLConfig, config_yaml
     if rrd:
         for e in range(log.flights):
             name = "flight.rrd" if log.flights == 1 else f"flight_{e:03d}.rrd"
-            write_flight_rrd(out / name, log, e, title=f"{title} flight {e} (seed {int(log.seeds[e])})")
+            record.write_flight_rrd(out / name, log, e, title=f"{title} flight {e} (seed {int(log.seeds[e])})")
     if figures:
-        plot_trajectories(out / "trajectory.png", log, 0, title=title)
-        plot_distances(out / "distances.png", log, 0, title=title, collision_m=cfg.sim.collision_distance_m)
+        record.plot_trajectories(out / "trajectory.png", log, 0, title=title)
+        record.plot_distances(out / "distances.png", log, 0, title=title, collision_m=cfg.sim.collision_distance_m)
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     return metrics
 

@@ -5,8 +5,8 @@ import math
 from i2sl.bench import onboard
 
 
-def test_quick_onboard_rows() -> None:
-    rows = onboard.onboard_rows(quick=True)
+def test_quick_onboard_rows(quick_onboard_rows) -> None:
+    rows = quick_onboard_rows
     assert [r["model"] for r in rows] == list(onboard.MODELS)
     for r in rows:
         for k in ("latency_us_median", "latency_us_cpu", "decisions_per_s_1", "decisions_per_s_2",

@@ -8,7 +8,7 @@ import pytest
 from i2sl.bench import suite
 
 
-def test_quick_bench_writes_results_with_the_required_keys(tmp_path, monkeypatch):
+def test_quick_bench_writes_results_with_the_required_keys(tmp_path, monkeypatch, quick_onboard_rows):
     plan = suite.Plan(world_e=(1, 2), world_s=(0.5, 0.5), big_n=((1000, 1, 0.2),), dense_n=(), collect_e=(2,),
                       collect_episodes=2, collect_duration_s=6.0, learner_episodes=2, paper_jobs=(1,),
                       inference_worlds=4, train_rows=1200, train_batches=(32,), peer_steps=1, rotorpy_steps=1,
@@ -21,6 +21,8 @@ def test_quick_bench_writes_results_with_the_required_keys(tmp_path, monkeypatch
         return {"command": "make -j1 all", "jobs": jobs, "wall_s": 123.4, "split_s": {"train": 100.0}, "overhead_s": 23.4}
 
     monkeypatch.setattr(suite, "time_make_all", fake_make_all)
+    # measured by the same quick run in tests/bench/conftest.py (checked in test_onboard.py)
+    monkeypatch.setattr(suite.onboard, "onboard_rows", lambda quick: quick_onboard_rows)
     res = suite.run_bench(tmp_path, quick=True)
     saved = json.loads((tmp_path / "results.json").read_text())
     for key in suite.KEYS:

@@ -84,3 +84,50 @@ def test_generalize_refuses_a_paper_model_at_another_size(cli, tmp_path: Path,
     assert res.exit_code == 2 and len(lines) == 1, res.output
     assert "generalize cell 'F3-line'" in lines[0] and "cannot fly swarm.followers=3" in lines[0]
     assert {p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*")} == before
+
+
+def test_a_failed_rerun_keeps_the_previous_table(cli, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`make generalize` (out=... overwrite=true): a failure mid-run leaves the old output whole."""
+    from i2sl.workflow import generalize
+
+    monkeypatch.chdir(tmp_path)
+    _set_model(tmp_path)
+    args = ["generalize", "generalize.flights=1", "generalize.only=[F3-line]", "leader.repeats=1",
+            "experiment.max_duration_s=10", "out=g", "overwrite=true"]
+    assert cli(*args).exit_code == 0
+
+    def snapshot() -> dict[str, bytes]:
+        return {p.relative_to(tmp_path).as_posix(): p.read_bytes() for p in (tmp_path / "g").rglob("*") if p.is_file()}
+
+    before = snapshot()
+    refused = cli(*args[:-1])  # without overwrite=true an existing output is refused, untouched
+    assert refused.exit_code == 2 and "overwrite=true" in refused.output and snapshot() == before
+    real, calls = generalize.fly_experiment, []
+
+    def crash_on_the_second_flight(*a, **k):  # noqa: ANN002, ANN003, ANN202
+        calls.append(1)
+        if len(calls) == 2:
+            raise RuntimeError("injected mid-run failure")
+        return real(*a, **k)
+
+    monkeypatch.setattr(generalize, "fly_experiment", crash_on_the_second_flight)
+    failed = cli(*args, "seed=5")
+    assert failed.exit_code == 1 and len(calls) == 2, failed.output
+    assert snapshot() == before  # the previous table, byte for byte
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []  # no temporary sibling left
+    monkeypatch.setattr(generalize, "fly_experiment", real)
+    assert cli(*args, "seed=5").exit_code == 0  # a run that completes replaces it
+    assert snapshot() != before and (tmp_path / "g" / "generalize.md").is_file()
+
+
+def test_make_generalize_replaces_its_table_only_through_overwrite(tmp_path: Path) -> None:
+    import os
+    import subprocess
+
+    repo = Path(__file__).resolve().parents[2]
+    env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL")}
+    out = tmp_path / "gen"
+    dry = subprocess.run(["make", "--no-print-directory", "-C", str(repo), "-n", "generalize", f"GEN_OUT={out}"],
+                         env=env, capture_output=True, text=True, check=True, timeout=60).stdout
+    assert f"out={out} overwrite=true" in dry
+    assert not any(ln.startswith("rm") and ln.split()[-1] == str(out) for ln in dry.splitlines()), dry

@@ -46,6 +46,7 @@ class Chain:
         ovr = [*TINY, f"paths.runs={self.ledger}"] if ovr is None else ovr
         return ["make", "--no-print-directory", "-C", str(REPO), "-f", "workflows/iterations.mk",
                 f"I2SL={I2SL}", f"RUN={self.run}", f"CONF={self.conf}", "ITERATIONS=2", f"OVR={' '.join(ovr)}",
+                "EVAL_JOBS=1",  # one cell at a time: two worker processes would only cost their start-up here
                 *args]
 
     @staticmethod
