@@ -64,7 +64,7 @@ test: $(STAMP)
 FUZZ_SEEDS ?= $(shell $(PYTHON) -c 'import random; print(*random.sample(range(1, 2**31), 3))')
 fuzz: $(STAMP)
 	@for s in $(FUZZ_SEEDS); do echo "fuzz: --hypothesis-seed=$$s"; \
-		$(BIN)/python -m pytest -q -p no:cacheprovider -m hypothesis --hypothesis-profile=fuzz \
+		$(BIN)/python -m pytest -q -p no:cacheprovider -n $(TEST_JOBS) -m hypothesis --hypothesis-profile=fuzz \
 			--hypothesis-seed=$$s || { echo "fuzz: FAILED at seed $$s (again: make fuzz FUZZ_SEEDS=$$s)"; exit 1; }; \
 	done
 

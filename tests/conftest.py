@@ -11,7 +11,15 @@ deterministic profile's scale is 1.
 
 from __future__ import annotations
 
-from hypothesis import HealthCheck, settings
+import os
+
+# One BLAS/OpenMP thread per process: `make test` runs two pytest workers on two cores, and two
+# threads each would oversubscribe them (OpenMP and OpenBLAS spin while they wait). Set before any
+# test module imports numpy or torch; subprocesses (make, i2sl, loky workers) inherit it.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+from hypothesis import HealthCheck, settings  # noqa: E402
 
 BASE_EXAMPLES = 100  # a test's ``max_examples=n`` is n at this base; the fuzz profile has 10x
 

@@ -46,7 +46,7 @@ def test_stateful_radios_give_the_same_hash_in_parallel_shards(sensor, cli, tmp_
     small = ["iteration.episodes=4", "iteration.worlds=2", "experiment.max_duration_s=5"]
     a = _collect(cli, tmp_path / "a", f"sensor={sensor}", "collect.shards=2", "collect.jobs=2", *small)
     b = _collect(cli, tmp_path / "b", f"sensor={sensor}", "collect.shards=2", "collect.jobs=1", *small)
-    c = _collect(cli, tmp_path / "c", f"sensor={sensor}", "collect.shards=2", "collect.jobs=2", "seed=1", *small)
+    c = _collect(cli, tmp_path / "c", f"sensor={sensor}", "collect.shards=2", "collect.jobs=1", "seed=1", *small)
     assert a["content_hash"] == b["content_hash"] != c["content_hash"]
 
 
