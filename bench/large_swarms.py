@@ -30,7 +30,7 @@ import tracemalloc
 import numpy as np
 
 from i2sl.config.compose import load_config
-from i2sl.control.readings import strongest
+from i2sl.contracts.readings import strongest
 from i2sl.rollout.flight import controller_policy, run_flights
 from i2sl.rollout.pilot import head_start_path
 from i2sl.sensors.wireless import sense

@@ -18,6 +18,9 @@ the batch (numpy releases the GIL inside its loops and BLAS calls).
   1-thread CPU rate is what two free cores would give.
 * ``controller_decisions_per_s``: the same batch through the controller interface
   (:class:`OnboardController` from a ReadingWindow, gather included), 1 thread.
+* ``onnx_*``: the same network exported to ONNX (:mod:`i2sl.control.export_onnx`) and run by
+  ONNX Runtime on one thread: the batch's decisions/s (best of ``repeats``), one decision's median
+  latency, and the largest difference of its commands from the numpy runner's on that batch.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ MODELS = ("set", "tiny")
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
-def _net(model: str, followers: int):  # noqa: ANN202 - an OnboardNet with random weights of conf/model/<model>
+def _net(model: str, followers: int, onnx_out: str | None = None):  # noqa: ANN202 - an OnboardNet with random weights of conf/model/<model>
     import torch
 
     from i2sl.config.compose import load_config
@@ -54,7 +57,12 @@ def _net(model: str, followers: int):  # noqa: ANN202 - an OnboardNet with rando
     mean[0], std[0] = -70.0, 13.0  # RSS [dBm]
     net.set_normalisation(mean, std)
     with tempfile.TemporaryDirectory() as tmp:
-        return load_onboard_net(export_net(os.path.join(tmp, "c.npz"), net, cfg.model, vmax_ms=2.0, source={}))
+        npz = export_net(os.path.join(tmp, "c.npz"), net, cfg.model, vmax_ms=2.0, source={})
+        if onnx_out is not None:
+            from i2sl.control.export_onnx import export_onnx
+
+            export_onnx(npz, onnx_out, radio=cfg.sensor.profile)
+        return load_onboard_net(npz)
 
 
 def _window(rng: np.random.Generator, e: int, f: int, h: int) -> np.ndarray:
@@ -72,10 +80,11 @@ def _window(rng: np.random.Generator, e: int, f: int, h: int) -> np.ndarray:
 def measure(model: str, *, batch: int = 65536, chunk: int = 2048, calls: int = 5000, repeats: int = 5,
             followers: int = 6) -> dict:
     """One row (in this process: call it under :data:`THREAD_ENV`, as :func:`onboard_rows` does)."""
+    from i2sl.contracts.readings import ReadingWindow
     from i2sl.control.onboard import OnboardController, slot_gather
-    from i2sl.control.readings import ReadingWindow
 
-    net = _net(model, followers)
+    onnx_file = tempfile.NamedTemporaryFile(suffix=".onnx", delete=False).name
+    net = _net(model, followers, onnx_out=onnx_file)
     rng = np.random.default_rng(0)
     f, h = followers, net.history
     e = max(1, batch // f)
@@ -112,13 +121,43 @@ def measure(model: str, *, batch: int = 65536, chunk: int = 2048, calls: int = 5
         t = time.perf_counter()
         ctrl.command(window)
         best = min(best, time.perf_counter() - t)
-    return {"model": model, "kind": net.kind, "hidden": int(net.f1[0][0].shape[1]), "layers": net.layers,
+    onnx_row = _onnx_rates(onnx_file, net, w, calls, repeats)
+    os.unlink(onnx_file)
+    return {**onnx_row, "model": model, "kind": net.kind, "hidden": int(net.f1[0][0].shape[1]), "layers": net.layers,
             "parameters": net.parameters(), "flops_per_decision": net.flops(f - 1), "neighbours": f - 1,
             "latency_us_median": float(np.median(lat) * 1e6), "latency_us_p90": float(np.quantile(lat, 0.9) * 1e6),
             "latency_us_cpu": cpu * 1e6, "calls": calls, "batch": f * e, "chunk": chunk,
             "decisions_per_s_1": r1, "decisions_per_s_2": r2, "decisions_per_cpu_s_1": cpu1,
             "decisions_per_cpu_s_2": cpu2, "controller_decisions_per_s": f * e / best,
             "repeats": repeats, "threads_env": "OMP/OPENBLAS/MKL_NUM_THREADS=1; 2 cores = 2 worker threads"}
+
+
+def _onnx_rates(path: str, net, w: np.ndarray, calls: int, repeats: int) -> dict:  # noqa: ANN001
+    """ONNX Runtime (1 thread) on the batch ``w`` (E, F, H, N, 4): rate, latency, difference from numpy."""
+    from i2sl.control.onnx_controller import OnnxController
+
+    ort = OnnxController(path, threads=1)
+    e, f, h, n, c = w.shape
+    lead = np.ascontiguousarray(w[:, :, :, 0]).reshape(e * f, h, c)
+    nb = np.moveaxis(w[:, :, :, 1:], 2, 3).reshape(e * f, n - 1, h, c)
+    nb = np.ascontiguousarray(nb[:, 1:])  # F-1 neighbour slots (random windows: which agents fill them is moot)
+    ref = net.decide(lead, nb)
+    got = ort.decide(lead, nb)
+    best = float("inf")
+    for _ in range(repeats):
+        t = time.perf_counter()
+        ort.decide(lead, nb)
+        best = min(best, time.perf_counter() - t)
+    one_l, one_n = lead[:1], nb[:1]
+    for _ in range(100):
+        ort.decide(one_l, one_n)
+    lat = np.empty(calls)
+    for i in range(calls):
+        t = time.perf_counter()
+        ort.decide(one_l, one_n)
+        lat[i] = time.perf_counter() - t
+    return {"onnx_decisions_per_s_1": e * f / best, "onnx_latency_us_median": float(np.median(lat) * 1e6),
+            "onnx_max_abs_diff_vs_numpy": float(np.abs(got - ref).max()), "onnx_bytes": os.path.getsize(path)}
 
 
 def onboard_rows(quick: bool = False, timeout_s: float = 900.0) -> list[dict]:

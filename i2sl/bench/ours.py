@@ -124,7 +124,7 @@ def inference(worlds: int, *, model: str = "set", repeats: int = 3, calls: int =
     """
     import torch
 
-    from i2sl.control.readings import ReadingWindow
+    from i2sl.contracts.readings import ReadingWindow
 
     f = 6
     ctrl, net, mcfg = _learned_controller(f, model)

@@ -86,6 +86,11 @@ def table(res: dict) -> str:
             f"{_n(r['decisions_per_s_2'])} decisions/s on 2 threads ({_n(r['decisions_per_s_1'])} on 1; per CPU-s "
             f"{_n(r['decisions_per_cpu_s_1'])}); one decision {_n(r['latency_us_median'], ' µs')} median wall, "
             f"{_n(r['latency_us_cpu'], ' µs')} CPU")
+        if "onnx_decisions_per_s_1" in r:
+            add(f"onboard ONNX Runtime ({r['model']}: {r['hidden']} x {r['layers']})",
+                f"format=onnx, {r['onnx_bytes']:,} bytes, batch {r['batch']:,}, 1 thread",
+                f"{_n(r['onnx_decisions_per_s_1'])} decisions/s; one decision {_n(r['onnx_latency_us_median'], ' µs')} "
+                f"median wall; max |ONNX - numpy| {r['onnx_max_abs_diff_vs_numpy']:.1e} m/s")
     for r in rows["training"]:
         add(f"training F1+F2 ({r['model']} model)", f"batch {r['batch_size']}, {r['train_rows']:,} windows, 1 epoch",
             f"{_n(r['samples_per_s'])} samples/s")

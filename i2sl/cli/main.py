@@ -234,12 +234,12 @@ def review(run: Annotated[Path, typer.Argument(help="an `i2sl evaluate` output d
 
 @app.command(epilog=config_help())
 def export(overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
-    """Export iteration i's model as a torch-free controller (models/iter<i>/controller.npz, numpy runner)."""
+    """Export iteration i's model as a torch-free controller: format=npz (numpy runner) or format=onnx."""
     from i2sl.workflow.export import run_export
 
     def body(cfg, config_yaml, run):  # noqa: ANN001, ANN202
         r = run_export(cfg)
-        run.add_input("model", r["checkpoint"])
+        run.add_input("model", r.get("checkpoint", r.get("source_controller")))
         run.add_output("controller", r["controller"])
         run.log_metrics(r)
         console.print(f"exported {r['model']} ({r['parameters']:,} parameters, {r['flops_per_decision']:,} "

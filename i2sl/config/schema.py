@@ -166,6 +166,9 @@ class SpecmapConfig:
                   f"must be among {tuple(x for x in CONTROLLERS if x != 'oracle')} (the oracle is always flown)")
 
 
+EXPORT_FORMATS = ("npz", "onnx")  # one module each beside the numpy runner (i2sl.control.export_*)
+
+
 @dataclass(kw_only=True)
 class I2SLConfig:
     """Everything one i2sl command needs."""
@@ -173,6 +176,7 @@ class I2SLConfig:
     seed: int = 0  # root seed; every generator is derived from it with SeedSequence.spawn
     out: str | None = None  # output directory of the command (default: runs/<run id>/)
     overwrite: bool = False  # replace an existing out= directory, only once the new one is complete
+    format: str = "npz"  # `i2sl export`'s format: "npz" (the numpy runner's file) or "onnx" (ONNX Runtime)
     controller: str = "oracle"  # follower controller of a flight: "oracle", "learned", "inverted", "il4mrc", "exported" or "distilled"
     sim: SimConfig = field(default_factory=SimConfig)
     swarm: SwarmConfig = field(default_factory=SwarmConfig)
@@ -197,6 +201,7 @@ class I2SLConfig:
 
     def __post_init__(self) -> None:
         check(self.controller in CONTROLLERS, "controller", self.controller, f"must be one of {CONTROLLERS}")
+        check(self.format in EXPORT_FORMATS, "format", self.format, f"must be one of {EXPORT_FORMATS}")
         check(self.leader.climb_share == 0 or self.leader.climb_band_m < self.sim.takeoff_altitude_m,
               "leader.climb_band_m", self.leader.climb_band_m,
               f"must be < sim.takeoff_altitude_m={self.sim.takeoff_altitude_m} (a descent would reach the ground)")

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from i2sl.control.interface import ReadingsController
-from i2sl.control.readings import AZ, EL, RSS, VALID, ReadingWindow
+from i2sl.contracts.controllers import ReadingsController
+from i2sl.contracts.readings import AZ, EL, RSS, VALID, ReadingWindow
 from i2sl.errors import UserError, check
 from i2sl.sensors.wireless import RadioModel, invert_range_m
 

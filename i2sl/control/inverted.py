@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from i2sl.control.interface import ReadingsController
-from i2sl.control.readings import AZ, EL, RSS, VALID, ReadingWindow
+from i2sl.contracts.controllers import ReadingsController
+from i2sl.contracts.readings import AZ, EL, RSS, VALID, ReadingWindow
 from i2sl.flocking.config import FlockingConfig
 from i2sl.flocking.experts import NEEDS_VELOCITY, expert_of_surroundings
 from i2sl.flocking.relative import Surroundings

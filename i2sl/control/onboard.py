@@ -24,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
+from i2sl.contracts.controllers import ReadingsController
+from i2sl.contracts.readings import AZ, EL, RSS, VALID, ReadingWindow, neighbour_index
 from i2sl.control.controller_file import load_controller_file
-from i2sl.control.interface import ReadingsController
 from i2sl.control.onboard_plans import FollowerPlan, Scratch, SetPlan, SetScratch, activation
-from i2sl.control.readings import AZ, EL, RSS, VALID, ReadingWindow, neighbour_index
 from i2sl.errors import UserError
 
 CHANNELS = {"raw": 4, "sincos": 5}  # encoded channels per reading (i2sl.policy.features)
@@ -52,7 +52,8 @@ class OnboardNet:
             self.history = int(layout["history"])
             self.followers = int(layout["followers"])
             self.floor_dbm = float(layout["floor_dbm"])
-            self.activation = activation(str(model["activation"]))
+            self.activation_name = str(model["activation"])
+            self.activation = activation(self.activation_name)
             self.layers = int(model["layers"])
             self.vmax_ms = float(meta["vmax_ms"])
             self.channels = CHANNELS[self.encoding]

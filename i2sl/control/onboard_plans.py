@@ -6,14 +6,28 @@ almost nothing. Numpy only.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
-from i2sl.control.readings import AZ, EL, RSS, VALID
+from i2sl.contracts.readings import AZ, EL, RSS, VALID
 
-if TYPE_CHECKING:
-    from i2sl.control.onboard import OnboardNet
+
+class OnboardNet(Protocol):
+    """What a plan reads of a loaded controller (:class:`i2sl.control.onboard.OnboardNet` has it).
+
+    A protocol, so that this module needs nothing from the runner that uses it (no import cycle).
+    """
+
+    kind: str  # "set" or "paper"
+    encoding: str  # "raw" or "sincos"
+    history: int  # H
+    channels: int  # encoded channels per reading
+    floor_dbm: float  # RSS of a lost reading [dBm]
+    mean: np.ndarray  # (C,) training mean per channel
+    std: np.ndarray  # (C,) training std per channel
+    f1: list[tuple[np.ndarray, np.ndarray]]  # (in, out) weights and (out,) biases per layer
+    f2: list[tuple[np.ndarray, np.ndarray]]
 
 
 def activation(name: str):  # noqa: ANN202 - in-place activation f(x, tmp) on float32 arrays

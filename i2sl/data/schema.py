@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 import pyarrow as pa
 
-from i2sl.control.readings import CHANNELS
+from i2sl.contracts.readings import CHANNELS
 from i2sl.errors import UserError
 
 SCHEMA_VERSION = "1.2"  # 1.1: flight rows carry their iteration; 1.2: samples carry label_reynolds_sum
@@ -275,7 +275,7 @@ def samples_batch(
     Args:
         followers: F, fixes the width of ``neighbor_obs``.
         iteration, episode, step, t, agent: (R,) or scalars (broadcast); t in [s], agent 1..F.
-        leader_obs: (R, 4) reading of the leader (see i2sl.control.readings).
+        leader_obs: (R, 4) reading of the leader (see i2sl.contracts.readings).
         neighbor_obs: (R, F-1, 4) or (R, (F-1)*4) readings of the other followers, ascending id.
         label_migration, label_reynolds, label_reynolds_sum, label_command: (R, 3) oracle terms [m/s].
         action: (R, 3) executed velocity setpoint [m/s].

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from i2sl.control.interface import TruthController, TruthView
+from i2sl.contracts.controllers import TruthController, TruthView
 from i2sl.flocking.config import FlockingConfig
 from i2sl.flocking.experts import expert_command
 from i2sl.flocking.relative import FlockingCommand

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from i2sl.control.interface import ReadingsController
-from i2sl.control.readings import ReadingWindow
+from i2sl.contracts.controllers import ReadingsController
+from i2sl.contracts.readings import ReadingWindow
 from i2sl.errors import UserError
 from i2sl.policy.checkpoint import load_checkpoint, model_path
 from i2sl.policy.models import I2SLNet

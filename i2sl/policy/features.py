@@ -1,6 +1,6 @@
 """Feature layout of the learned controller: how raw readings become network inputs (torch).
 
-Raw reading channels (i2sl.control.readings): rss_dbm, azimuth [rad], elevation [rad], valid.
+Raw reading channels (i2sl.contracts.readings): rss_dbm, azimuth [rad], elevation [rad], valid.
 Encodings:
 - ``raw`` (the paper): [rss, azimuth, elevation, valid];
 - ``sincos``: [rss, cos az, sin az, elevation, valid] (no jump at azimuth 0 / 2 pi).

@@ -27,7 +27,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from i2sl.control.readings import AZ, EL, RSS
+from i2sl.contracts.readings import AZ, EL, RSS
 from i2sl.rollout.log import FlightLog
 from i2sl.sim.metrics import STEP_METRICS
 

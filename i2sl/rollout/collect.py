@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from i2sl.control.readings import neighbour_index
+from i2sl.contracts.readings import neighbour_index
 from i2sl.errors import UserError
 from i2sl.flocking.experts import expert_command
 from i2sl.rollout.faults import Fault, FaultsConfig

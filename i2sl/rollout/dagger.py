@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from i2sl.control.interface import ReadingsController, TruthController, TruthView
-from i2sl.control.readings import ReadingWindow
+from i2sl.contracts.controllers import ReadingsController, TruthController, TruthView
+from i2sl.contracts.readings import ReadingWindow
 from i2sl.flocking.relative import FlockingCommand
 
 EXPERT, LEARNER, HOLD, BLEND = 0, 1, 2, 3

@@ -6,8 +6,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from i2sl.control.interface import ReadingsController, TruthController, TruthView
-from i2sl.control.readings import ReadingWindow
+from i2sl.contracts.controllers import ReadingsController, TruthController, TruthView
+from i2sl.contracts.readings import ReadingWindow
 from i2sl.rollout.config import ExperimentConfig
 from i2sl.rollout.faults import check_fault_time, make_fault
 from i2sl.rollout.flight import StepRecord, controller_policy, run_flights

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from i2sl.control.interface import ReadingsController, TruthController, TruthView
-from i2sl.control.readings import ReadingWindow
+from i2sl.contracts.controllers import ReadingsController, TruthController, TruthView
+from i2sl.contracts.readings import ReadingWindow
 from i2sl.errors import UserError
 from i2sl.flocking.relative import FlockingCommand
 from i2sl.rollout.dagger import EXPERT, HOLD, LEARNER
@@ -55,7 +55,7 @@ def silence(readings: np.ndarray, failed: np.ndarray, floor_dbm: float) -> np.nd
     """Readings (E, F, N, 4) with every follower's reading of a failed follower lost.
 
     ``failed`` (E, F) marks the failed followers (agent j + 1); a lost reading carries the
-    sensitivity floor ``floor_dbm`` [dBm] as RSS, zero angles and valid 0 (i2sl.control.readings).
+    sensitivity floor ``floor_dbm`` [dBm] as RSS, zero angles and valid 0 (i2sl.contracts.readings).
     """
     out = readings.copy()
     gone = np.concatenate([np.zeros((failed.shape[0], 1), dtype=bool), failed], axis=1)  # (E, N) transmitters

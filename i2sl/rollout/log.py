@@ -17,7 +17,7 @@ class FlightLog:
         vel: (T, E, N, 3) velocities [m/s].
         cmd: (T, E, N, 3) velocity setpoints computed from ``pos`` at that step [m/s]
             (followers hold zero during the leader's head start).
-        readings: (T, E, F, N, 4) float32 each follower's readings (see i2sl.control.readings).
+        readings: (T, E, F, N, 4) float32 each follower's readings (see i2sl.contracts.readings).
         alive: (T, E) bool, the flight was still going at that step (steps after its end are padding).
         metrics: per-step swarm metrics, each (T, E): see i2sl.sim.metrics.STEP_METRICS.
         controller: name of the follower controller.

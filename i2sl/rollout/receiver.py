@@ -1,7 +1,7 @@
 """A receiver that keeps only its k strongest neighbours, with each one's own reading history.
 
 A real radio decodes a limited number of transmitters; a follower here keeps the leader and the
-k strongest other followers of the newest step (:func:`i2sl.control.readings.strongest`). The
+k strongest other followers of the newest step (:func:`i2sl.contracts.readings.strongest`). The
 selection is made again at every step, and the H-state window of every kept neighbour is that
 agent's own history, looked up by its id (a receiver's neighbour table is keyed by the sender's
 address), never the history of whatever sat in the same slot before. A kept agent that was not
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from i2sl.control.readings import RSS, ReadingWindow, strongest
+from i2sl.contracts.readings import RSS, ReadingWindow, strongest
 
 
 class StrongestReceiver:

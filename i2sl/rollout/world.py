@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from i2sl.control.readings import ReadingWindow
+from i2sl.contracts.readings import ReadingWindow
 from i2sl.errors import UserError
 from i2sl.flocking.config import FlockingConfig
 from i2sl.physics.interface import Physics, PhysicsFactory, reduced_physics

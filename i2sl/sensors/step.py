@@ -57,7 +57,7 @@ def sense_step(cfg: SensorConfig, radio: RadioModel, pos: np.ndarray, state: Sen
         rng: generator of every draw.
 
     Returns:
-        (E, F, N, 4) float32 readings (layout of :mod:`i2sl.control.readings`) and the next state
+        (E, F, N, 4) float32 readings (layout of :mod:`i2sl.contracts.readings`) and the next state
         (None for memoryless profiles).
     """
     if not cfg.stateful:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from i2sl.control.readings import AZ, EL, RSS, VALID
+from i2sl.contracts.readings import AZ, EL, RSS, VALID
 from i2sl.sensors.channel import rician_mean_db
 from i2sl.sensors.config import SensorConfig
 

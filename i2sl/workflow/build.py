@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from i2sl.config.schema import I2SLConfig
-from i2sl.control.interface import ReadingsController, TruthController
+from i2sl.contracts.controllers import ReadingsController, TruthController
 from i2sl.control.inverted import InvertedController
 from i2sl.errors import UserError
 from i2sl.flocking.controllers import OracleController
@@ -52,4 +52,12 @@ def make_controller(cfg: I2SLConfig, world: World, name: str | None = None,
         return load_onboard_controller(controller_path(cfg.paths.models, it, small=small), vmax_ms=cfg.flocking.vmax_ms,
                                        followers=cfg.swarm.followers, floor_dbm=cfg.sensor.sensitivity_dbm, name=name,
                                        hint=f"i2sl {'distill' if small else 'export'} iteration={it}")
+    if name == "onnx":  # the ONNX export of the network (i2sl export format=onnx), through ONNX Runtime
+        from i2sl.control.onnx_controller import load_onnx_controller
+        from i2sl.workflow.export import onnx_path
+
+        it = cfg.iteration.index if iteration is None else iteration
+        return load_onnx_controller(onnx_path(cfg.paths.models, it), vmax_ms=cfg.flocking.vmax_ms,
+                                    followers=cfg.swarm.followers, floor_dbm=cfg.sensor.sensitivity_dbm,
+                                    hint=f"i2sl export iteration={it} format=onnx")
     raise UserError(f"controller={name!r}: unknown controller")

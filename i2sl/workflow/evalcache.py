@@ -25,7 +25,8 @@ import pandas as pd
 from i2sl.config.schema import I2SLConfig
 
 CACHED = ("oracle", "inverted")  # controllers whose flights do not depend on the iteration
-_LEARNING = ("iteration", "beta", "collect", "trainer", "paths", "report", "out", "overwrite", "controller", "evaluate")
+_LEARNING = ("iteration", "beta", "collect", "trainer", "paths", "report", "out", "overwrite", "format", "controller",
+             "evaluate")
 
 
 def cell_key(ccfg: I2SLConfig, controller: str) -> str:

@@ -32,10 +32,40 @@ def export_model(source: Path, out: Path, vmax_ms: float) -> dict:
             "bytes": path.stat().st_size}
 
 
+def onnx_path(models_dir: str | Path, iteration: int, small: bool = False) -> Path:
+    """``<models>/iter<i>/controller.onnx`` (``controller_small.onnx`` for the distilled one)."""
+    return controller_path(models_dir, iteration, small).with_suffix(".onnx")
+
+
 def run_export(cfg: I2SLConfig) -> dict:
-    """Export ``models/iter<i>/model.safetensors`` to ``models/iter<i>/controller.npz``."""
+    """Export iteration i's controller in ``cfg.format``.
+
+    ``npz``: ``models/iter<i>/model.safetensors`` to ``models/iter<i>/controller.npz``. ``onnx``:
+    that file (written first), or with ``controller=distilled`` the distilled
+    ``controller_small.npz``, to the ``.onnx`` beside it.
+    """
     it = cfg.iteration.index
-    source = model_path(cfg.paths.models, it)
-    if not source.is_file():
-        raise UserError(f"no model for iteration {it}: {source} is missing (run `i2sl train iteration={it}`)")
-    return {"iteration": it, **export_model(source, controller_path(cfg.paths.models, it), cfg.flocking.vmax_ms)}
+    small = cfg.controller == "distilled"
+    if small and cfg.format == "npz":
+        raise UserError("controller=distilled: the distilled controller is written by `i2sl distill` as .npz; "
+                        "export it to another format (format=onnx)")
+    facts: dict = {"iteration": it, "format": cfg.format}
+    npz = controller_path(cfg.paths.models, it, small=small)
+    if small:
+        if not npz.is_file():
+            raise UserError(f"no distilled controller: {npz} is missing (run `i2sl distill iteration={it}`)")
+    else:
+        source = model_path(cfg.paths.models, it)
+        if not source.is_file():
+            raise UserError(f"no model for iteration {it}: {source} is missing (run `i2sl train iteration={it}`)")
+        facts.update(export_model(source, npz, cfg.flocking.vmax_ms))
+    if cfg.format == "onnx":
+        from i2sl.control.export_onnx import export_onnx
+        from i2sl.control.onboard import load_onboard_net
+
+        net = load_onboard_net(npz)
+        out = export_onnx(npz, onnx_path(cfg.paths.models, it, small=small), radio=cfg.sensor.profile)
+        facts.update({"controller": str(out), "source_controller": str(npz), "model": net.kind,
+                      "parameters": net.parameters(), "flops_per_decision": net.flops(net.followers - 1),
+                      "bytes": out.stat().st_size})
+    return facts

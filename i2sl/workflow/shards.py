@@ -29,7 +29,7 @@ import numpy as np
 import pyarrow as pa
 
 from i2sl.config.schema import I2SLConfig
-from i2sl.control.interface import ReadingsController
+from i2sl.contracts.controllers import ReadingsController
 from i2sl.data.manifest import file_sha256
 from i2sl.data.schema import FLIGHT, SAMPLES, SCHEMA_VERSION, flight_batch, samples_batch
 from i2sl.data.staging import Staging, material_key, staging_lock
@@ -45,7 +45,7 @@ __all__ = ["EXECUTED", "ShardTools", "collect_shard", "code_fingerprint", "key_m
 
 EXECUTED = ("expert", "learner", "hold", "blend")
 # keys that change where outputs go or how shards are scheduled, never the rows
-_NOT_DATA = ("out", "overwrite", "paths", "evaluate", "report")
+_NOT_DATA = ("out", "overwrite", "format", "paths", "evaluate", "report")
 _NOT_DATA_COLLECT = ("jobs", "rrd_episodes", "shard")
 
 

@@ -97,3 +97,46 @@ def test_bad_input_is_one_line_exit_2_nothing_written(argv, needle, prepare, cli
     assert len(lines) == 1 and lines[0].startswith("error: "), res.output
     assert needle in lines[0], lines[0]
     assert _snapshot(tmp_path) == before
+
+
+def test_export_format_onnx_flies_through_onnx_runtime(cli, tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    _checkpoint(tmp_path)
+    res = cli("export", "iteration=1", "format=onnx")
+    assert res.exit_code == 0, res.output
+    path = Path("models/iter1/controller.onnx")
+    assert path.is_file() and f"output: {path}" in res.output and controller_path("models", 1).is_file()
+    args = ["iteration=1", "experiment.max_duration_s=8", "experiment.record=false", "experiment.figures=false"]
+    onnx_fly = cli("zigzag", "controller=onnx", *args, "out=fly-onnx")
+    numpy_fly = cli("zigzag", "controller=exported", *args, "out=fly-npz")
+    assert onnx_fly.exit_code == 0 and numpy_fly.exit_code == 0, onnx_fly.output + numpy_fly.output
+    import pandas as pd
+
+    a, b = pd.read_parquet("fly-onnx/flight.parquet"), pd.read_parquet("fly-npz/flight.parquet")
+    from i2sl.data.schema import X, Y, Z
+
+    assert len(a) == len(b) > 0 and np.abs(a[[X, Y, Z]].to_numpy() - b[[X, Y, Z]].to_numpy()).max() < 1e-3  # one flight
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["format=nope"], "format='nope': must be one of ('npz', 'onnx')"),
+    (["format=npz", "controller=distilled"], "controller=distilled: the distilled controller is written by"),
+    (["format=onnx", "controller=distilled"], "no distilled controller: models/iter1/controller_small.npz is missing"),
+    (["format=onnx", "iteration=2"], "no model for iteration 2"),
+])
+def test_bad_export_input_is_one_line_exit_2(args, message, cli, tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    _checkpoint(tmp_path)
+    before = _snapshot(tmp_path)
+    res = cli("export", "iteration=1", *args)
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    assert res.exit_code == 2 and len(lines) == 1 and message in lines[0], res.output
+    assert _snapshot(tmp_path) == before
+
+
+def test_flying_a_missing_onnx_export_is_one_line(cli, tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    _checkpoint(tmp_path)
+    res = cli("zigzag", "controller=onnx", "iteration=1", "out=fly")
+    expected = "no ONNX controller: models/iter1/controller.onnx is missing (run `i2sl export iteration=1 format=onnx`)"
+    assert res.exit_code == 2 and expected in res.output, res.output

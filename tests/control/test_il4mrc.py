@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from i2sl.contracts.readings import VALID, ReadingWindow
 from i2sl.control.il4mrc import (
     ACTIONS,
     HOLD,
@@ -22,7 +23,6 @@ from i2sl.control.il4mrc import (
     save_il4mrc,
     transmitters,
 )
-from i2sl.control.readings import VALID, ReadingWindow
 from i2sl.errors import ConfigError, UserError
 from i2sl.sensors.config import SensorConfig
 from i2sl.sensors.wireless import radio_model, sense

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from i2sl.config.compose import load_config
+from i2sl.contracts.readings import ReadingWindow
 from i2sl.control.inverted import InvertedController
-from i2sl.control.readings import ReadingWindow
 from i2sl.flocking.config import EXPERTS, FlockingConfig
 from i2sl.flocking.experts import expert_command
 from i2sl.sensors.wireless import radio_model, sense

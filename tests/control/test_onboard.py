@@ -12,11 +12,11 @@ import pytest
 import torch
 
 from i2sl.config.compose import load_config
+from i2sl.contracts.controllers import ReadingsController
+from i2sl.contracts.readings import ReadingWindow
 from i2sl.control.controller_file import META_KEY, load_controller_file
-from i2sl.control.interface import ReadingsController
 from i2sl.control.inverted import InvertedController
 from i2sl.control.onboard import OnboardController, load_onboard_net
-from i2sl.control.readings import ReadingWindow
 from i2sl.errors import UserError
 from i2sl.policy.config import ModelConfig
 from i2sl.policy.controller import LearnedController
@@ -32,6 +32,7 @@ TOL = 1e-5  # the issue's bar: max abs difference of the commands [m/s]
 MODELS = {  # (name, encoding, activation, hidden, layers[, pooling]): the default set model, the paper's, a distilled-size one
     "set": ("set", "sincos", "silu", 128, 2),
     "set-split": ("set", "sincos", "silu", 32, 2, "split"),  # F2's mean part plus its sum part
+    "default": ("set", "sincos", "silu", 128, 2, "split"),  # conf/model/set.yaml: the chain's network
     "tiny-mean+sum": ("set", "raw", "tanh", 16, 1, "mean+sum"),
     "paper": ("paper", "raw", "sigmoid", 64, 2),
     "tiny": ("set", "sincos", "relu", 16, 2),
@@ -209,7 +210,7 @@ def test_onboard_path_never_imports_torch(recorded, tmp_path) -> None:
     np.save(tmp_path / "w.npy", recorded[0])
     code = ("import sys, numpy as np\n"
             "from i2sl.control.onboard import OnboardController, load_onboard_net\n"
-            "from i2sl.control.readings import ReadingWindow\n"
+            "from i2sl.contracts.readings import ReadingWindow\n"
             f"on = load_onboard_net({str(path)!r})\n"
             f"w = np.load({str(tmp_path / 'w.npy')!r})\n"
             "a = OnboardController(on, 2.0).command(ReadingWindow(w))\n"
@@ -236,3 +237,73 @@ def test_exported_matches_torch_on_k_strongest_windows(recorded, tmp_path) -> No
         a_t, a_n = torch_ctrl.command(win), onboard.command(win)
         worst = max(worst, float(np.abs(a_t - a_n).max()))
     assert worst <= TOL, f"max abs difference {worst:.2e} m/s"
+
+
+# --- the ONNX export (format=onnx) --------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def recorded_dense() -> np.ndarray:
+    """(W, F, H, N, 4) every window of 10 zigzag flights: 12,000 follower windows to compare on."""
+    cfg = load_config(["experiment.flights=10", "experiment.max_duration_s=25", "sensor=realistic",
+                       "experiment.record=false", "experiment.figures=false"])[0]
+    world = world_from_config(cfg)
+    rec = _Recorder(InvertedController(cfg.flocking, world.radio, history=cfg.model.history))
+    fly_experiment(world, rec, cfg.experiment, derive_rng(0, "test-onnx"), 0)
+    w = np.concatenate(rec.windows)  # (T E, F, H, N, 4)
+    assert (w[..., 3] < 0.5).any(), "the recording should hold lost readings"
+    return w
+
+
+@pytest.mark.parametrize("key", ["default", "set-split", "tiny", "paper"])  # the chain's set model, the distilled size, the paper's
+def test_onnx_runtime_matches_torch_on_recorded_windows(key, recorded, recorded_dense, tmp_path) -> None:
+    from i2sl.control.export_onnx import export_onnx
+    from i2sl.control.onnx_controller import OnnxController
+
+    net, cfg = _net(key, recorded)
+    ctrl = OnnxController(export_onnx(_export(tmp_path, net, cfg), tmp_path / "c.onnx", radio="realistic"))
+    window = ReadingWindow(recorded_dense)
+    a_t, a_o = LearnedController(net, 2.0).command(window), ctrl.command(window)
+    windows = recorded_dense.shape[0] * recorded_dense.shape[1]
+    worst = float(np.abs(a_t - a_o).max())
+    print(f"onnx {key}: max abs difference {worst:.2e} m/s over {windows} follower windows")
+    assert windows >= 10_000 and a_o.shape == a_t.shape and np.isfinite(a_o).all()
+    assert worst <= TOL, f"max abs difference {worst:.2e} m/s"
+    assert int((np.linalg.norm(a_t, axis=-1) > 0.1).sum()) > 0  # not all zero
+
+
+def test_onnx_axes_are_dynamic_and_corrupted_readings_stay_bounded(recorded, tmp_path) -> None:
+    """Any batch and any neighbour count (the k strongest), NaN and inf: ONNX = the numpy runner."""
+    from i2sl.control.export_onnx import export_onnx
+    from i2sl.control.onnx_controller import OnnxController
+
+    net, cfg = _net("set-split", recorded)
+    npz = _export(tmp_path, net, cfg)
+    ctrl, on = OnnxController(export_onnx(npz, tmp_path / "c.onnx", radio="paper")), load_onboard_net(npz)
+    w = recorded[-1].reshape(-1, *recorded.shape[-3:])  # (B, H, N, 4)
+    rng = np.random.default_rng(2)
+    bad = rng.random(w.shape[:-1]) < 0.1
+    w[bad, rng.integers(0, 4, bad.sum())] = rng.choice([np.nan, np.inf, -np.inf], bad.sum())
+    lead, nb = w[:, :, 0], np.moveaxis(w[:, :, 2:], 1, 2)  # (B, H, 4), (B, K, H, 4)
+    for b, k in ((1, 1), (7, 3), (len(w), nb.shape[1])):
+        a_o, a_n = ctrl.decide(lead[:b], nb[:b, :k]), on.decide(lead[:b], nb[:b, :k])
+        assert a_o.shape == (b, 3) and np.isfinite(a_o).all()
+        assert (np.linalg.norm(a_o, axis=-1) <= 2.0 + 1e-5).all()
+        assert np.abs(a_o - a_n).max() <= TOL
+
+
+def test_onnx_model_describes_itself(recorded, tmp_path) -> None:
+    import onnx
+
+    from i2sl.control.export_onnx import export_onnx
+
+    net, cfg = _net("tiny", recorded)
+    npz = _export(tmp_path, net, cfg)
+    model = onnx.load(export_onnx(npz, tmp_path / "c.onnx", radio="uwb"))
+    props = {p.key: p.value for p in model.metadata_props}
+    _, meta = load_controller_file(npz)
+    assert props["source_controller_sha256"] == meta["sha256"] and props["radio"] == "uwb"
+    assert props["trained_followers"] == "6" and props["history"] == "5" and props["encoding"] == "sincos"
+    assert props["channels"] == "rss_dbm,azimuth_rad,elevation_rad,valid" and float(props["vmax_ms"]) == 2.0
+    dims = {i.name: [d.dim_param or d.dim_value for d in i.type.tensor_type.shape.dim] for i in model.graph.input}
+    assert dims == {"leader": ["batch", 5, 4], "neighbours": ["batch", "neighbours", 5, 4]}

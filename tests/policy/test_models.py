@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from i2sl.config.compose import load_config
-from i2sl.control.readings import ReadingWindow
+from i2sl.contracts.readings import ReadingWindow
 from i2sl.errors import UserError
 from i2sl.policy.checkpoint import model_path, save_checkpoint
 from i2sl.policy.config import ModelConfig

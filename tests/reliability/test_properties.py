@@ -171,7 +171,7 @@ READING = st.one_of(ANY_FLOAT, st.sampled_from([np.float32(v) for v in (FLOOR, 0
        vmax=st.floats(0.1, 5.0), readings=arrays(np.float32, (E, F, H, F + 1, 4), elements=READING),
        lost=arrays(np.bool_, (E, F, H, F + 1)))
 def test_learned_command_is_finite_and_bounded(kind, seed, scale, vmax, readings, lost) -> None:
-    from i2sl.control.readings import ReadingWindow
+    from i2sl.contracts.readings import ReadingWindow
 
     r = readings.copy()
     r[lost] = [FLOOR, 0.0, 0.0, 0.0]  # lost readings sit at the sensitivity floor

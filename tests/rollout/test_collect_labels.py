@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from i2sl.config.compose import load_config
-from i2sl.control.interface import ReadingsController
-from i2sl.control.readings import ReadingWindow
+from i2sl.contracts.controllers import ReadingsController
+from i2sl.contracts.readings import ReadingWindow
 from i2sl.flocking.controllers import OracleController
 from i2sl.flocking.experts import expert_command
 from i2sl.rollout.collect import Chunk, collect_batch

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from i2sl.config.compose import load_config
-from i2sl.control.interface import ReadingsController, TruthView
-from i2sl.control.readings import ReadingWindow
+from i2sl.contracts.controllers import ReadingsController, TruthView
+from i2sl.contracts.readings import ReadingWindow
 from i2sl.flocking.config import FlockingConfig
 from i2sl.flocking.controllers import OracleController
 from i2sl.rollout.config import BetaConfig

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from i2sl.control.interface import ReadingsController
-from i2sl.control.readings import VALID, ReadingWindow
+from i2sl.contracts.controllers import ReadingsController
+from i2sl.contracts.readings import VALID, ReadingWindow
 from i2sl.errors import UserError
 from i2sl.flocking.config import FlockingConfig
 from i2sl.policy.config import ModelConfig

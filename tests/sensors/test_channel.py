@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from i2sl.control.readings import RSS, VALID
+from i2sl.contracts.readings import RSS, VALID
 from i2sl.sensors.channel import (
     arrivals,
     link_geometry,

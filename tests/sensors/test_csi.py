@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from i2sl.control.readings import AZ, VALID
+from i2sl.contracts.readings import AZ, VALID
 from i2sl.sensors.config import CsiConfig, SensorConfig, parse_subcarriers
 from i2sl.sensors.music import (
     music_spectrum,

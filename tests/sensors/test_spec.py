@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from i2sl.control.readings import AZ, EL, RSS, VALID
+from i2sl.contracts.readings import AZ, EL, RSS, VALID
 from i2sl.sensors.config import SensorConfig
 from i2sl.sensors.spec_config import SpecConfig
 from i2sl.sensors.step import sense_step

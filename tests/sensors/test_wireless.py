@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from i2sl.control.readings import AZ, EL, RSS, VALID
+from i2sl.contracts.readings import AZ, EL, RSS, VALID
 from i2sl.sensors.config import SensorConfig
 from i2sl.sensors.wireless import blocked_links, invert_range_m, radio_model, sense
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from i2sl.control.readings import ReadingWindow
+from i2sl.contracts.readings import ReadingWindow
 
 
 @dataclass(frozen=True, slots=True)

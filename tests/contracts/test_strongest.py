@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from i2sl.control.readings import AZ, EL, RSS, VALID, strongest
+from i2sl.contracts.readings import AZ, EL, RSS, VALID, strongest
 from i2sl.rollout.receiver import StrongestReceiver
 
 FLOOR = -105.0

@@ -1,0 +1,83 @@
+"""``controller=onnx``: an exported ONNX controller flown through ONNX Runtime (no torch).
+
+The companion-computer path: the same graph a drone's ONNX Runtime would run
+(:mod:`i2sl.control.export_onnx`), fed the follower windows the numpy runner reads.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from i2sl.contracts.controllers import ReadingsController
+from i2sl.contracts.readings import ReadingWindow
+from i2sl.control.export_onnx import FORMAT
+from i2sl.errors import UserError
+
+
+class OnnxController(ReadingsController):
+    """An ONNX controller behind the readings interface: one ``session.run`` for all followers."""
+
+    name = "onnx"
+
+    def __init__(self, path: str | Path, *, threads: int = 1) -> None:
+        try:
+            import onnxruntime as ort
+        except ImportError:
+            raise UserError("controller=onnx needs onnxruntime (in the lock: `make venv`)") from None
+        opts = ort.SessionOptions()
+        opts.intra_op_num_threads = threads
+        opts.inter_op_num_threads = 1
+        opts.log_severity_level = 3
+        try:
+            self.session = ort.InferenceSession(str(path), opts, providers=["CPUExecutionProvider"])
+        except Exception as exc:  # noqa: BLE001 - ORT raises its own exception types
+            raise UserError(f"{path}: not a loadable ONNX model ({str(exc).splitlines()[0]})") from None
+        self.meta = dict(self.session.get_modelmeta().custom_metadata_map)
+        if self.meta.get("format") != FORMAT:
+            raise UserError(f"{path}: not an i2sl ONNX controller (export it with `i2sl export format=onnx`)")
+        self.history = int(self.meta["history"])
+        self.kind = self.meta["kind"]
+        self.followers = int(self.meta["trained_followers"])
+        self.floor_dbm = float(self.meta["floor_dbm"])
+        self.vmax_ms = float(self.meta["vmax_ms"])
+
+    def decide(self, leader: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
+        """(B, 3) float32 commands [m/s] of (B, H, 4) leader and (B, K, H, 4) neighbour windows."""
+        return self.session.run(["command"], {"leader": np.ascontiguousarray(leader, dtype=np.float32),
+                                              "neighbours": np.ascontiguousarray(neighbours, dtype=np.float32)})[0]
+
+    def command(self, window: ReadingWindow) -> np.ndarray:
+        """(E, F, 3) setpoints [m/s], finite and bounded by the exported vmax."""
+        e, f, h, _, c = window.readings.shape
+        if h != self.history:
+            raise ValueError(f"reading window has {h} states, the model needs {self.history}")
+        lead = window.leader().reshape(e * f, h, c)
+        nb = np.moveaxis(window.neighbours(), 2, 3)  # (E, F, K, H, 4): the others, or the k strongest
+        nb = nb.reshape(e * f, nb.shape[2], h, c)
+        return self.decide(lead, nb).reshape(e, f, 3).astype(np.float64)
+
+
+def load_onnx_controller(path: str | Path, *, vmax_ms: float, followers: int, floor_dbm: float,
+                         hint: str) -> OnnxController:
+    """An :class:`OnnxController` from ``path``, refusing one that cannot fly this swarm as configured.
+
+    Raises:
+        UserError: a missing or foreign file; a ``paper`` network of another swarm size; another
+            sensor sensitivity or vmax than the ones it was exported with (both are in the graph).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"no ONNX controller: {path} is missing (run `{hint}`)")
+    ctrl = OnnxController(path)
+    if ctrl.kind == "paper" and ctrl.followers != followers:
+        raise UserError(f"{path}: a model=paper network trained for {ctrl.followers} followers cannot fly "
+                        f"swarm.followers={followers} (its input size is fixed; model=set generalises)")
+    if ctrl.floor_dbm != floor_dbm:
+        raise UserError(f"{path}: trained with sensor sensitivity {ctrl.floor_dbm} dBm, "
+                        f"this run's sensor.sensitivity_dbm is {floor_dbm}")
+    if not np.isclose(ctrl.vmax_ms, vmax_ms):
+        raise UserError(f"{path}: exported with the bound vmax {ctrl.vmax_ms} m/s in its graph, this run's "
+                        f"flocking.vmax_ms is {vmax_ms} (export it again)")
+    return ctrl
