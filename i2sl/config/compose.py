@@ -7,6 +7,7 @@ override parser, since compose has no ``--multirun``.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 import itertools
@@ -116,12 +117,50 @@ def _one_line(exc: BaseException) -> str:
     return f"{key}: {head}" if key else head
 
 
+# Composed configs of the group choices alone, per conf/ state (see compose_raw).
+_COMPOSED: dict[tuple, DictConfig] = {}
+
+
+def _conf_state() -> tuple:
+    """Every YAML file of conf/ with its mtime: a composed config is reused only while they hold."""
+    return (str(CONF_DIR), *((str(p), p.stat().st_mtime_ns) for p in sorted(CONF_DIR.rglob("*.yaml"))))
+
+
+def _is_group_choice(key: str, groups: set[str]) -> bool:
+    """True for a defaults-list override (``sensor=uwb``, ``+faults=hover``, ``hydra/launcher=...``)."""
+    return "/" in key or key in groups or key.split(".")[0] == "hydra"
+
+
 def compose_raw(overrides: list[str], config_name: str = "config") -> DictConfig:
-    """Compose the DictConfig (types and keys checked by the schema, ranges not yet)."""
+    """Compose the DictConfig (types and keys checked by the schema, ranges not yet).
+
+    Hydra composes in two stages: the defaults list from the group choices, then every
+    ``key=value`` override applied to the result (``ConfigLoaderImpl._apply_overrides_to_config``,
+    in struct mode). The first stage is most of a compose's 0.4 s and depends on the group choices
+    and conf/ only, so its result is kept per (group choices, conf/ files and mtimes) and the second
+    stage, Hydra's own function, runs on a copy: the same config and the same errors, several times
+    faster for a process that composes many configs (tests, sweeps, ``generalize``'s cells).
+    """
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+
     register()
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-            return compose(config_name=config_name, overrides=normalize_overrides(overrides))
+        normalized = normalize_overrides(overrides)
+        parsed = OverridesParser.create().parse_overrides(overrides=normalized)
+        groups = {d.name for d in CONF_DIR.iterdir() if d.is_dir()}
+        choices = [o.input_line for o in parsed if _is_group_choice(o.key_or_group, groups)]
+        values = [o for o in parsed if not _is_group_choice(o.key_or_group, groups)]
+        key = (config_name, tuple(choices), _conf_state())
+        base = _COMPOSED.get(key)
+        if base is None:
+            with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+                base = compose(config_name=config_name, overrides=choices)
+            while len(_COMPOSED) >= 32:  # bounded: the oldest first
+                _COMPOSED.pop(next(iter(_COMPOSED)))
+            _COMPOSED[key] = base
+        cfg = copy.deepcopy(base)
+        ConfigLoaderImpl._apply_overrides_to_config(values, cfg)
+        return cfg
     except ConfigError:
         raise
     except (HydraException, OmegaConfBaseException, ValueError) as exc:

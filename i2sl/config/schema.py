@@ -166,7 +166,7 @@ class SpecmapConfig:
                   f"must be among {tuple(x for x in CONTROLLERS if x != 'oracle')} (the oracle is always flown)")
 
 
-EXPORT_FORMATS = ("npz", "onnx")  # one module each beside the numpy runner (i2sl.control.export_*)
+EXPORT_FORMATS = ("npz", "onnx", "c")  # one module each beside the numpy runner (i2sl.control.export_*)
 
 
 @dataclass(kw_only=True)
@@ -176,7 +176,7 @@ class I2SLConfig:
     seed: int = 0  # root seed; every generator is derived from it with SeedSequence.spawn
     out: str | None = None  # output directory of the command (default: runs/<run id>/)
     overwrite: bool = False  # replace an existing out= directory, only once the new one is complete
-    format: str = "npz"  # `i2sl export`'s format: "npz" (the numpy runner's file) or "onnx" (ONNX Runtime)
+    format: str = "npz"  # `i2sl export`'s format: "npz" (the numpy runner's file), "onnx" (ONNX Runtime), "c" (C99)
     controller: str = "oracle"  # follower controller of a flight: "oracle", "learned", "inverted", "il4mrc", "exported" or "distilled"
     sim: SimConfig = field(default_factory=SimConfig)
     swarm: SwarmConfig = field(default_factory=SwarmConfig)

@@ -37,6 +37,11 @@ def onnx_path(models_dir: str | Path, iteration: int, small: bool = False) -> Pa
     return controller_path(models_dir, iteration, small).with_suffix(".onnx")
 
 
+def c_dir(models_dir: str | Path, iteration: int, small: bool = False) -> Path:
+    """``<models>/iter<i>/c/`` (``c_small/`` for the distilled one): the C export and its host build."""
+    return Path(models_dir) / f"iter{iteration}" / ("c_small" if small else "c")
+
+
 def run_export(cfg: I2SLConfig) -> dict:
     """Export iteration i's controller in ``cfg.format``.
 
@@ -48,7 +53,7 @@ def run_export(cfg: I2SLConfig) -> dict:
     small = cfg.controller == "distilled"
     if small and cfg.format == "npz":
         raise UserError("controller=distilled: the distilled controller is written by `i2sl distill` as .npz; "
-                        "export it to another format (format=onnx)")
+                        "export it to another format (format=onnx or format=c)")
     facts: dict = {"iteration": it, "format": cfg.format}
     npz = controller_path(cfg.paths.models, it, small=small)
     if small:
@@ -68,4 +73,16 @@ def run_export(cfg: I2SLConfig) -> dict:
         facts.update({"controller": str(out), "source_controller": str(npz), "model": net.kind,
                       "parameters": net.parameters(), "flops_per_decision": net.flops(net.followers - 1),
                       "bytes": out.stat().st_size})
+    elif cfg.format == "c":
+        from i2sl.control.export_c import build_shared, export_c
+        from i2sl.control.onboard import load_onboard_net
+        from i2sl.workflow.build import C_LIBRARY
+
+        net = load_onboard_net(npz)
+        d = c_dir(cfg.paths.models, it, small=small)
+        header, source = export_c(npz, d, radio=cfg.sensor.profile)
+        lib = build_shared(source, d / C_LIBRARY)  # the host build: controller=c flies it
+        facts.update({"controller": str(source), "header": str(header), "library": str(lib),
+                      "source_controller": str(npz), "model": net.kind, "parameters": net.parameters(),
+                      "flops_per_decision": net.flops(net.followers - 1), "bytes": source.stat().st_size})
     return facts

@@ -66,3 +66,53 @@ def test_bad_values_name_the_key(override, needle):
 def test_sweep_expansion_is_cartesian():
     runs = expand_sweep(["trainer.lr=1e-3,3e-4", "model=paper,set", "seed=1"])
     assert len(runs) == 4 and ["trainer.lr=0.001", "model=paper", "seed=1"] in runs
+
+
+def _plain_hydra(overrides: list[str]):  # noqa: ANN202 - Hydra's compose in one go, as before the cache
+    from hydra import compose, initialize_config_dir
+
+    from i2sl.config.compose import CONF_DIR, normalize_overrides
+    from i2sl.config.schema import register
+
+    register()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name="config", overrides=normalize_overrides(overrides))
+
+
+@pytest.mark.parametrize("overrides", [
+    [], ["seed=3"], ["sensor=uwb", "sensor.k_strongest=3"], ["iteration=2", "iteration.episodes=7", "beta=constant"],
+    ["recipe=paper"], ["model=tiny", "model.hidden=8", "trainer.repel_weight=4"], ["sim=rotorpy", "faults=hover"],
+    ["experiment=staircase", "leader.repeats=1", "evaluate.experiments=[zigzag]", "out=x"],
+    ["+sensor.extra=1"],  # an added key: refused later, by the schema's dataclasses
+])
+def test_the_cached_first_stage_composes_exactly_what_hydra_does(overrides) -> None:
+    from omegaconf import OmegaConf
+
+    from i2sl.config.compose import compose_raw
+
+    for _ in range(2):  # a fresh entry, then the cached one
+        fast = compose_raw(list(overrides))
+        assert OmegaConf.to_container(fast) == OmegaConf.to_container(_plain_hydra(list(overrides)))
+        assert OmegaConf.is_struct(fast)
+    fast.seed = 99  # a composed config is the caller's own: changing it changes no later one
+    assert compose_raw(list(overrides)).seed != 99 or "seed=99" in overrides
+
+
+@pytest.mark.parametrize("overrides", [["nope=1"], ["sim.vehicle.nope=1"], ["seed=abc"], ["sensor=nope"],
+                                       ["iteration=99"], ["seed=1", "sensor=uwb", "sensor.nope=2"]])
+def test_the_cached_first_stage_fails_exactly_as_hydra_does(overrides) -> None:
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    from i2sl.config.compose import _one_line, compose_raw
+
+    with pytest.raises(ConfigError) as fast:
+        compose_raw(list(overrides))
+    try:
+        _plain_hydra(list(overrides))
+    except (HydraException, OmegaConfBaseException, ValueError) as exc:
+        assert str(fast.value) == _one_line(exc)
+    except ConfigError as exc:
+        assert str(fast.value) == str(exc)
+    else:
+        pytest.fail(f"Hydra composed {overrides}")

@@ -119,7 +119,7 @@ def test_export_format_onnx_flies_through_onnx_runtime(cli, tmp_path, monkeypatc
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (["format=nope"], "format='nope': must be one of ('npz', 'onnx')"),
+    (["format=nope"], "format='nope': must be one of ('npz', 'onnx', 'c')"),
     (["format=npz", "controller=distilled"], "controller=distilled: the distilled controller is written by"),
     (["format=onnx", "controller=distilled"], "no distilled controller: models/iter1/controller_small.npz is missing"),
     (["format=onnx", "iteration=2"], "no model for iteration 2"),
@@ -140,3 +140,23 @@ def test_flying_a_missing_onnx_export_is_one_line(cli, tmp_path, monkeypatch) ->
     res = cli("zigzag", "controller=onnx", "iteration=1", "out=fly")
     expected = "no ONNX controller: models/iter1/controller.onnx is missing (run `i2sl export iteration=1 format=onnx`)"
     assert res.exit_code == 2 and expected in res.output, res.output
+
+
+@pytest.mark.skipif(__import__("shutil").which("gcc") is None, reason="needs the system gcc")
+def test_export_format_c_flies_the_compiled_library(cli, tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    _checkpoint(tmp_path)
+    res = cli("export", "iteration=1", "format=c")
+    assert res.exit_code == 0, res.output
+    assert Path("models/iter1/c/i2sl_controller.h").is_file() and Path("models/iter1/c/libi2sl_controller.so").is_file()
+    args = ["iteration=1", "experiment.max_duration_s=8", "experiment.record=false", "experiment.figures=false"]
+    assert cli("zigzag", "controller=c", *args, "out=fly-c").exit_code == 0
+    assert cli("zigzag", "controller=exported", *args, "out=fly-npz").exit_code == 0
+    import pandas as pd
+
+    from i2sl.data.schema import X, Y, Z
+
+    a, b = pd.read_parquet("fly-c/flight.parquet"), pd.read_parquet("fly-npz/flight.parquet")
+    assert len(a) == len(b) > 0 and np.abs(a[[X, Y, Z]].to_numpy() - b[[X, Y, Z]].to_numpy()).max() < 1e-3
+    missing = cli("zigzag", "controller=c", "iteration=2", "out=fly2")
+    assert missing.exit_code == 2 and "no C controller: models/iter2/c/libi2sl_controller.so is missing" in missing.output

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -307,3 +308,55 @@ def test_onnx_model_describes_itself(recorded, tmp_path) -> None:
     assert props["channels"] == "rss_dbm,azimuth_rad,elevation_rad,valid" and float(props["vmax_ms"]) == 2.0
     dims = {i.name: [d.dim_param or d.dim_value for d in i.type.tensor_type.shape.dim] for i in model.graph.input}
     assert dims == {"leader": ["batch", 5, 4], "neighbours": ["batch", "neighbours", 5, 4]}
+
+
+# --- the C export (format=c) --------------------------------------------------------------------
+
+
+def _c_controller(tmp_path: Path, key: str, recorded: np.ndarray):  # noqa: ANN202
+    """The C export of a test network, compiled with gcc -std=c99 -O2 -Wall -Wextra -Werror -pedantic."""
+    from i2sl.control.c_controller import CController
+    from i2sl.control.export_c import build_shared, export_c
+
+    net, cfg = _net(key, recorded)
+    header, source = export_c(_export(tmp_path, net, cfg), tmp_path / "c", radio="realistic")
+    return net, CController(build_shared(source, tmp_path / "c" / "lib.so"), header), header, source
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs the system gcc")
+@pytest.mark.parametrize("key", ["default", "tiny", "paper"])  # the chain's set model, the distilled size, the paper's
+def test_c_export_matches_torch_on_recorded_windows(key, recorded, recorded_dense, tmp_path) -> None:
+    net, ctrl, _, _ = _c_controller(tmp_path, key, recorded)
+    window = ReadingWindow(recorded_dense)
+    a_t, a_c = LearnedController(net, 2.0).command(window), ctrl.command(window)
+    worst = float(np.abs(a_t - a_c).max())
+    print(f"c {key}: max abs difference {worst:.2e} m/s over {recorded_dense.shape[0] * recorded_dense.shape[1]} windows")
+    assert a_c.shape == a_t.shape and np.isfinite(a_c).all() and worst <= TOL, f"max abs difference {worst:.2e} m/s"
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs the system gcc")
+def test_c_export_is_plain_c99_with_const_weights_and_takes_k_strongest_slots(recorded, tmp_path) -> None:
+    import re
+
+    _, ctrl, header, source = _c_controller(tmp_path, "set-split", recorded)
+    text = source.read_text()
+    assert sorted(re.findall(r"#include\s+(\S+)", text)) == ['"i2sl_controller.h"', "<math.h>", "<stdint.h>"]
+    assert re.findall(r"#include\s+(\S+)", header.read_text()) == ["<stdint.h>"]
+    assert not re.search(r"\b(malloc|calloc|free|double)\b", text)
+    statics = [ln for ln in text.splitlines() if ln.startswith("static ") and "(" not in ln]
+    assert statics and all(ln.startswith("static const float ") for ln in statics)  # no mutable global
+    assert "I2SL_MODEL_SHA256" in header.read_text() and "#define I2SL_SLOTS 6" in header.read_text()
+    w = recorded[-1].copy()  # NaN and inf, and fewer neighbour slots than the swarm (the k strongest)
+    rng = np.random.default_rng(3)
+    bad = rng.random(w.shape[:-1]) < 0.1
+    w[bad, rng.integers(0, 4, bad.sum())] = rng.choice([np.nan, np.inf, -np.inf], bad.sum())
+    on = load_onboard_net(tmp_path / "c.npz")
+    r = w.reshape(-1, *w.shape[-3:])  # (B, H, N, 4)
+    slots = np.moveaxis(r, 1, 2)  # (B, N, H, 4): the leader, then agents
+    for k in (1, 3):
+        sel = np.concatenate([slots[:, :1], slots[:, 2:2 + k]], axis=1)
+        a_c = ctrl.decide(sel)
+        a_n = on.decide(sel[:, 0], sel[:, 1:])
+        assert np.isfinite(a_c).all() and np.abs(a_c - a_n).max() <= TOL
+    with pytest.raises(UserError, match="at most 5"):
+        ctrl.decide(np.zeros((1, 8, 5, 4), np.float32))

@@ -26,10 +26,9 @@ def examples(n: int) -> int:
     return n * settings.default.max_examples // 100
 
 
-# deadline, database and the seed come from the loaded profile (tests/conftest.py). Each example of
-# these composes a whole config through Hydra (~0.4 s): 12 fixed examples per test in `make test`,
-# 120 random ones per seed in `make fuzz`.
-FAST = settings(max_examples=examples(12))
+# deadline, database and the seed come from the loaded profile (tests/conftest.py): 20 fixed
+# examples per test in `make test`, 200 random ones per seed in `make fuzz`.
+FAST = settings(max_examples=examples(20))
 
 
 def _num(x: float) -> str:
