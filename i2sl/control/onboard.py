@@ -391,10 +391,20 @@ def load_onboard_controller(path: str | Path, *, vmax_ms: float, followers: int,
     if not path.is_file():
         raise UserError(f"no exported controller: {path} is missing (run `{hint}`)")
     net = load_onboard_net(path)
-    if net.kind == "paper" and net.followers != followers:
-        raise UserError(f"{path}: a model=paper network trained for {net.followers} followers cannot fly "
-                        f"swarm.followers={followers} (its input size is fixed; model=set generalises)")
-    if net.floor_dbm != floor_dbm:
-        raise UserError(f"{path}: trained with sensor sensitivity {net.floor_dbm} dBm, "
-                        f"this run's sensor.sensitivity_dbm is {floor_dbm}")
+    refuse_unfit(path, net.kind, net.followers, net.floor_dbm, followers=followers, floor_dbm=floor_dbm)
     return OnboardController(net, vmax_ms, name=name)
+
+
+def refuse_unfit(path: Path, kind: str, trained_followers: int, trained_floor_dbm: float, *, followers: int,
+                 floor_dbm: float) -> None:
+    """Refuse an exported controller (any format) that cannot fly this swarm and radio.
+
+    Raises:
+        UserError: a ``paper`` network of another swarm size; another sensor sensitivity.
+    """
+    if kind == "paper" and trained_followers != followers:
+        raise UserError(f"{path}: a model=paper network trained for {trained_followers} followers cannot fly "
+                        f"swarm.followers={followers} (its input size is fixed; model=set generalises)")
+    if trained_floor_dbm != floor_dbm:
+        raise UserError(f"{path}: trained with sensor sensitivity {trained_floor_dbm} dBm, "
+                        f"this run's sensor.sensitivity_dbm is {floor_dbm}")

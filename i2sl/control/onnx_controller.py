@@ -13,6 +13,7 @@ import numpy as np
 from i2sl.contracts.controllers import ReadingsController
 from i2sl.contracts.readings import ReadingWindow
 from i2sl.control.export_onnx import FORMAT
+from i2sl.control.onboard import refuse_unfit
 from i2sl.errors import UserError
 
 
@@ -71,12 +72,7 @@ def load_onnx_controller(path: str | Path, *, vmax_ms: float, followers: int, fl
     if not path.is_file():
         raise UserError(f"no ONNX controller: {path} is missing (run `{hint}`)")
     ctrl = OnnxController(path)
-    if ctrl.kind == "paper" and ctrl.followers != followers:
-        raise UserError(f"{path}: a model=paper network trained for {ctrl.followers} followers cannot fly "
-                        f"swarm.followers={followers} (its input size is fixed; model=set generalises)")
-    if ctrl.floor_dbm != floor_dbm:
-        raise UserError(f"{path}: trained with sensor sensitivity {ctrl.floor_dbm} dBm, "
-                        f"this run's sensor.sensitivity_dbm is {floor_dbm}")
+    refuse_unfit(path, ctrl.kind, ctrl.followers, ctrl.floor_dbm, followers=followers, floor_dbm=floor_dbm)
     if not np.isclose(ctrl.vmax_ms, vmax_ms):
         raise UserError(f"{path}: exported with the bound vmax {ctrl.vmax_ms} m/s in its graph, this run's "
                         f"flocking.vmax_ms is {vmax_ms} (export it again)")

@@ -55,15 +55,20 @@ class _Recorder(ReadingsController):
         return self.inner.command(window)
 
 
-@pytest.fixture(scope="module")
-def recorded() -> np.ndarray:
-    """(T, E, F, H, N, 4) windows recorded in 4 short zigzag flights (take-off, lost readings and all)."""
-    cfg = load_config(["experiment.flights=4", "experiment.max_duration_s=25", "sensor=realistic",
+def _record(flights: int, purpose: str) -> list[np.ndarray]:
+    """Every (E, F, H, N, 4) window of ``flights`` short zigzag flights under the realistic radio."""
+    cfg = load_config([f"experiment.flights={flights}", "experiment.max_duration_s=25", "sensor=realistic",
                        "experiment.record=false", "experiment.figures=false"])[0]
     world = world_from_config(cfg)
     rec = _Recorder(InvertedController(cfg.flocking, world.radio, history=cfg.model.history))
-    fly_experiment(world, rec, cfg.experiment, derive_rng(0, "test-onboard"), 0)
-    w = np.stack(rec.windows[::3])  # every third step: plenty, and quick
+    fly_experiment(world, rec, cfg.experiment, derive_rng(0, purpose), 0)
+    return rec.windows
+
+
+@pytest.fixture(scope="module")
+def recorded() -> np.ndarray:
+    """(T, E, F, H, N, 4) windows recorded in 4 short zigzag flights (take-off, lost readings and all)."""
+    w = np.stack(_record(4, "test-onboard")[::3])  # every third step: plenty, and quick
     assert (w[..., 3] < 0.5).any(), "the recording should hold lost readings"
     return w
 
@@ -246,12 +251,7 @@ def test_exported_matches_torch_on_k_strongest_windows(recorded, tmp_path) -> No
 @pytest.fixture(scope="module")
 def recorded_dense() -> np.ndarray:
     """(W, F, H, N, 4) every window of 10 zigzag flights: 12,000 follower windows to compare on."""
-    cfg = load_config(["experiment.flights=10", "experiment.max_duration_s=25", "sensor=realistic",
-                       "experiment.record=false", "experiment.figures=false"])[0]
-    world = world_from_config(cfg)
-    rec = _Recorder(InvertedController(cfg.flocking, world.radio, history=cfg.model.history))
-    fly_experiment(world, rec, cfg.experiment, derive_rng(0, "test-onnx"), 0)
-    w = np.concatenate(rec.windows)  # (T E, F, H, N, 4)
+    w = np.concatenate(_record(10, "test-onnx"))  # (T E, F, H, N, 4)
     assert (w[..., 3] < 0.5).any(), "the recording should hold lost readings"
     return w
 
