@@ -37,6 +37,9 @@ class CController(ReadingsController):
         self.history = int(_define(header, "I2SL_HISTORY"))
         self.slots = int(_define(header, "I2SL_SLOTS"))
         self.vmax_ms = float(_define(header, "I2SL_VMAX_MS").rstrip("f"))
+        self.floor_dbm = float(_define(header, "I2SL_FLOOR_DBM").rstrip("f"))
+        self.followers = int(_define(header, "I2SL_TRAINED_FOLLOWERS"))
+        self.kind = "paper" if "#define I2SL_KIND_PAPER 1" in header.read_text() else "set"
 
     def decide(self, slots: np.ndarray) -> np.ndarray:
         """(B, 3) float32 commands [m/s] of (B, 1 + K, H, 4) slot windows (slot 0 the leader)."""

@@ -101,6 +101,9 @@ def c_sources(net: object, *, source_sha256: str, radio: str, slots: int | None 
 #define I2SL_SLOTS {k_max + 1}
 #define I2SL_CHANNELS 4
 #define I2SL_VMAX_MS {_literal(float(net.vmax_ms))}
+#define I2SL_FLOOR_DBM {_literal(float(net.floor_dbm))} /* RSS of a lost reading: the sensor sensitivity it was trained with */
+#define I2SL_TRAINED_FOLLOWERS {net.followers}
+#define I2SL_KIND_{net.kind.upper()} 1
 #define I2SL_MODEL_SHA256 "{source_sha256}"
 
 /* One follower's decision. neighbours: the slots 1..neighbours that hold neighbour readings

@@ -67,6 +67,7 @@ def make_controller(cfg: I2SLConfig, world: World, name: str | None = None,
                                     hint=f"i2sl export iteration={it} format=onnx")
     if name == "c":  # the C export of the network (i2sl export format=c), compiled for the host
         from i2sl.control.c_controller import CController
+        from i2sl.control.onboard import refuse_unfit
         from i2sl.workflow.export import c_dir
 
         it = cfg.iteration.index if iteration is None else iteration
@@ -75,6 +76,8 @@ def make_controller(cfg: I2SLConfig, world: World, name: str | None = None,
         if not lib.is_file() or not header.is_file():
             raise UserError(f"no C controller: {lib} is missing (run `i2sl export iteration={it} format=c`)")
         ctrl = CController(lib, header)
+        refuse_unfit(header, ctrl.kind, ctrl.followers, ctrl.floor_dbm, followers=cfg.swarm.followers,
+                     floor_dbm=cfg.sensor.sensitivity_dbm)
         if not np.isclose(ctrl.vmax_ms, cfg.flocking.vmax_ms):
             raise UserError(f"{header}: exported with vmax {ctrl.vmax_ms} m/s, this run's flocking.vmax_ms is "
                             f"{cfg.flocking.vmax_ms} (export it again)")

@@ -158,5 +158,7 @@ def test_export_format_c_flies_the_compiled_library(cli, tmp_path, monkeypatch) 
 
     a, b = pd.read_parquet("fly-c/flight.parquet"), pd.read_parquet("fly-npz/flight.parquet")
     assert len(a) == len(b) > 0 and np.abs(a[[X, Y, Z]].to_numpy() - b[[X, Y, Z]].to_numpy()).max() < 1e-3
+    other = cli("zigzag", "controller=c", *args, "sensor.sensitivity_dbm=-95", "out=fly-95")
+    assert other.exit_code == 2 and "trained with sensor sensitivity -105.0 dBm" in other.output, other.output
     missing = cli("zigzag", "controller=c", "iteration=2", "out=fly2")
     assert missing.exit_code == 2 and "no C controller: models/iter2/c/libi2sl_controller.so is missing" in missing.output
