@@ -56,6 +56,15 @@ class ReadingWindow:
         return np.take_along_axis(self.readings, gather, axis=3)
 
 
+    def rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """One row per follower: ((E F, H, 4) leader readings, (E F, K, H, 4) neighbour readings),
+        float32, the neighbours as :meth:`neighbours` orders them (what an exported runner reads)."""
+        e, f, h, _, c = self.readings.shape
+        lead = np.ascontiguousarray(self.leader(), dtype=np.float32).reshape(e * f, h, c)
+        nb = np.moveaxis(self.neighbours(), 2, 3)  # (E, F, K, H, 4)
+        return lead, np.ascontiguousarray(nb, dtype=np.float32).reshape(e * f, nb.shape[2], h, c)
+
+
 def neighbour_index(followers: int) -> np.ndarray:
     """(F, F-1) agent ids of the other followers of each follower, in ascending id order."""
     ids = np.arange(1, followers + 1)

@@ -13,15 +13,16 @@ import numpy as np
 
 from i2sl.contracts.controllers import ReadingsController
 from i2sl.contracts.readings import ReadingWindow
+from i2sl.control.onboard import refuse_unfit
 from i2sl.errors import UserError
 
+C_LIBRARY = "libi2sl_controller.so"  # the host build of the C export, beside its header and source
 
-def _define(header: Path, name: str) -> str:
-    for line in header.read_text().splitlines():
-        parts = line.split()
-        if len(parts) >= 3 and parts[0] == "#define" and parts[1] == name:
-            return parts[2]
-    raise UserError(f"{header}: no {name} (export it again: `i2sl export format=c`)")
+
+def _defines(header: Path) -> dict[str, str]:
+    """``#define NAME VALUE`` lines of the exported header."""
+    parts = (line.split() for line in header.read_text().splitlines())
+    return {p[1]: p[2] for p in parts if len(p) >= 3 and p[0] == "#define"}
 
 
 class CController(ReadingsController):
@@ -33,13 +34,14 @@ class CController(ReadingsController):
         self.lib = ctypes.CDLL(str(library))
         self.lib.i2sl_decide_batch.restype = ctypes.c_int32
         self.lib.i2sl_decide_batch.argtypes = [ctypes.c_void_p, ctypes.c_int32, ctypes.c_int32, ctypes.c_void_p]
-        header = Path(header)
-        self.history = int(_define(header, "I2SL_HISTORY"))
-        self.slots = int(_define(header, "I2SL_SLOTS"))
-        self.vmax_ms = float(_define(header, "I2SL_VMAX_MS").rstrip("f"))
-        self.floor_dbm = float(_define(header, "I2SL_FLOOR_DBM").rstrip("f"))
-        self.followers = int(_define(header, "I2SL_TRAINED_FOLLOWERS"))
-        self.kind = "paper" if "#define I2SL_KIND_PAPER 1" in header.read_text() else "set"
+        d = _defines(Path(header))
+        try:
+            self.history, self.slots = int(d["I2SL_HISTORY"]), int(d["I2SL_SLOTS"])
+            self.vmax_ms, self.floor_dbm = float(d["I2SL_VMAX_MS"].rstrip("f")), float(d["I2SL_FLOOR_DBM"].rstrip("f"))
+            self.followers = int(d["I2SL_TRAINED_FOLLOWERS"])
+        except KeyError as exc:
+            raise UserError(f"{header}: no {exc} (export it again: `i2sl export format=c`)") from None
+        self.kind = "paper" if "I2SL_KIND_PAPER" in d else "set"
 
     def decide(self, slots: np.ndarray) -> np.ndarray:
         """(B, 3) float32 commands [m/s] of (B, 1 + K, H, 4) slot windows (slot 0 the leader)."""
@@ -55,9 +57,26 @@ class CController(ReadingsController):
 
     def command(self, window: ReadingWindow) -> np.ndarray:
         """(E, F, 3) setpoints [m/s]: slot 0 the leader, then the other followers or the k strongest."""
-        e, f, h, _, c = window.readings.shape
+        e, f, h = window.readings.shape[:3]
         if h != self.history:
             raise ValueError(f"reading window has {h} states, the model needs {self.history}")
-        lead = window.leader().reshape(e * f, 1, h, c)
-        nb = np.moveaxis(window.neighbours(), 2, 3).reshape(e * f, -1, h, c)  # (B, K, H, 4)
-        return self.decide(np.concatenate([lead, nb], axis=1)).reshape(e, f, 3).astype(np.float64)
+        lead, nb = window.rows()
+        return self.decide(np.concatenate([lead[:, None], nb], axis=1)).reshape(e, f, 3).astype(np.float64)
+
+
+def load_c_controller(directory: str | Path, *, vmax_ms: float, followers: int, floor_dbm: float,
+                      hint: str) -> CController:
+    """The :class:`CController` of an export directory, refusing one that cannot fly this swarm.
+
+    Raises:
+        UserError: no host build; a ``paper`` network of another swarm size; another sensor
+            sensitivity or vmax than the ones in its code.
+    """
+    d = Path(directory)
+    lib, header = d / C_LIBRARY, d / "i2sl_controller.h"
+    if not lib.is_file() or not header.is_file():
+        raise UserError(f"no C controller: {lib} is missing (run `{hint}`)")
+    ctrl = CController(lib, header)
+    refuse_unfit(header, ctrl.kind, ctrl.followers, ctrl.floor_dbm, followers=followers, floor_dbm=floor_dbm,
+                 baked_vmax_ms=ctrl.vmax_ms, vmax_ms=vmax_ms)
+    return ctrl

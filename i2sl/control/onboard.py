@@ -355,9 +355,7 @@ class OnboardController(ReadingsController):
         if h != self.history:
             raise ValueError(f"reading window has {h} states, the model needs {self.history}")
         if self.net.kind != "set":
-            lead = np.ascontiguousarray(window.leader(), dtype=np.float32).reshape(e * f, h, c)
-            nb = np.moveaxis(window.neighbours(), 2, 3)  # (E, F, F-1, H, 4), other followers ascending
-            nb = np.ascontiguousarray(nb, dtype=np.float32).reshape(e * f, nb.shape[2], h, c)
+            lead, nb = window.rows()  # (B, H, 4), (B, F-1, H, 4): the other followers ascending
             return self.net.decide(lead, nb, self.vmax).reshape(e, f, 3).astype(np.float64)
         # set model: the window's agent axis is the slot axis as it comes (no gather); each
         # follower's own slot is masked out of the neighbour mean (it is never its own neighbour)
@@ -396,12 +394,16 @@ def load_onboard_controller(path: str | Path, *, vmax_ms: float, followers: int,
 
 
 def refuse_unfit(path: Path, kind: str, trained_followers: int, trained_floor_dbm: float, *, followers: int,
-                 floor_dbm: float) -> None:
+                 floor_dbm: float, baked_vmax_ms: float | None = None, vmax_ms: float | None = None) -> None:
     """Refuse an exported controller (any format) that cannot fly this swarm and radio.
 
     Raises:
-        UserError: a ``paper`` network of another swarm size; another sensor sensitivity.
+        UserError: a ``paper`` network of another swarm size; another sensor sensitivity; for a
+            format with the bound in its code (``baked_vmax_ms``), another vmax.
     """
+    if baked_vmax_ms is not None and vmax_ms is not None and not np.isclose(baked_vmax_ms, vmax_ms):
+        raise UserError(f"{path}: exported with the bound vmax {baked_vmax_ms} m/s built in, this run's "
+                        f"flocking.vmax_ms is {vmax_ms} (export it again)")
     if kind == "paper" and trained_followers != followers:
         raise UserError(f"{path}: a model=paper network trained for {trained_followers} followers cannot fly "
                         f"swarm.followers={followers} (its input size is fixed; model=set generalises)")

@@ -51,13 +51,10 @@ class OnnxController(ReadingsController):
 
     def command(self, window: ReadingWindow) -> np.ndarray:
         """(E, F, 3) setpoints [m/s], finite and bounded by the exported vmax."""
-        e, f, h, _, c = window.readings.shape
+        e, f, h = window.readings.shape[:3]
         if h != self.history:
             raise ValueError(f"reading window has {h} states, the model needs {self.history}")
-        lead = window.leader().reshape(e * f, h, c)
-        nb = np.moveaxis(window.neighbours(), 2, 3)  # (E, F, K, H, 4): the others, or the k strongest
-        nb = nb.reshape(e * f, nb.shape[2], h, c)
-        return self.decide(lead, nb).reshape(e, f, 3).astype(np.float64)
+        return self.decide(*window.rows()).reshape(e, f, 3).astype(np.float64)
 
 
 def load_onnx_controller(path: str | Path, *, vmax_ms: float, followers: int, floor_dbm: float,
@@ -72,8 +69,6 @@ def load_onnx_controller(path: str | Path, *, vmax_ms: float, followers: int, fl
     if not path.is_file():
         raise UserError(f"no ONNX controller: {path} is missing (run `{hint}`)")
     ctrl = OnnxController(path)
-    refuse_unfit(path, ctrl.kind, ctrl.followers, ctrl.floor_dbm, followers=followers, floor_dbm=floor_dbm)
-    if not np.isclose(ctrl.vmax_ms, vmax_ms):
-        raise UserError(f"{path}: exported with the bound vmax {ctrl.vmax_ms} m/s in its graph, this run's "
-                        f"flocking.vmax_ms is {vmax_ms} (export it again)")
+    refuse_unfit(path, ctrl.kind, ctrl.followers, ctrl.floor_dbm, followers=followers, floor_dbm=floor_dbm,
+                 baked_vmax_ms=ctrl.vmax_ms, vmax_ms=vmax_ms)
     return ctrl

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from i2sl.config.schema import I2SLConfig
 from i2sl.contracts.controllers import ReadingsController, TruthController
 from i2sl.control.inverted import InvertedController
@@ -17,9 +15,6 @@ def world_from_config(cfg: I2SLConfig) -> World:
     """The world of an experiment config."""
     return World.build(sim=cfg.sim, swarm=cfg.swarm, flocking=cfg.flocking, sensor=cfg.sensor, leader=cfg.leader,
                        physics=physics_factory(cfg.sim), faults=cfg.faults)
-
-
-C_LIBRARY = "libi2sl_controller.so"  # the host build of the C export (controller=c)
 
 
 def make_controller(cfg: I2SLConfig, world: World, name: str | None = None,
@@ -66,20 +61,11 @@ def make_controller(cfg: I2SLConfig, world: World, name: str | None = None,
                                     followers=cfg.swarm.followers, floor_dbm=cfg.sensor.sensitivity_dbm,
                                     hint=f"i2sl export iteration={it} format=onnx")
     if name == "c":  # the C export of the network (i2sl export format=c), compiled for the host
-        from i2sl.control.c_controller import CController
-        from i2sl.control.onboard import refuse_unfit
+        from i2sl.control.c_controller import load_c_controller
         from i2sl.workflow.export import c_dir
 
         it = cfg.iteration.index if iteration is None else iteration
-        d = c_dir(cfg.paths.models, it)
-        lib, header = d / C_LIBRARY, d / "i2sl_controller.h"
-        if not lib.is_file() or not header.is_file():
-            raise UserError(f"no C controller: {lib} is missing (run `i2sl export iteration={it} format=c`)")
-        ctrl = CController(lib, header)
-        refuse_unfit(header, ctrl.kind, ctrl.followers, ctrl.floor_dbm, followers=cfg.swarm.followers,
-                     floor_dbm=cfg.sensor.sensitivity_dbm)
-        if not np.isclose(ctrl.vmax_ms, cfg.flocking.vmax_ms):
-            raise UserError(f"{header}: exported with vmax {ctrl.vmax_ms} m/s, this run's flocking.vmax_ms is "
-                            f"{cfg.flocking.vmax_ms} (export it again)")
-        return ctrl
+        return load_c_controller(c_dir(cfg.paths.models, it), vmax_ms=cfg.flocking.vmax_ms,
+                                 followers=cfg.swarm.followers, floor_dbm=cfg.sensor.sensitivity_dbm,
+                                 hint=f"i2sl export iteration={it} format=c")
     raise UserError(f"controller={name!r}: unknown controller")

@@ -74,9 +74,9 @@ def run_export(cfg: I2SLConfig) -> dict:
                       "parameters": net.parameters(), "flops_per_decision": net.flops(net.followers - 1),
                       "bytes": out.stat().st_size})
     elif cfg.format == "c":
+        from i2sl.control.c_controller import C_LIBRARY
         from i2sl.control.export_c import build_shared, export_c
         from i2sl.control.onboard import load_onboard_net
-        from i2sl.workflow.build import C_LIBRARY
 
         net = load_onboard_net(npz)
         d = c_dir(cfg.paths.models, it, small=small)
