@@ -6,7 +6,7 @@
 # 2.5 x the ellipsoid's 0.12 m horizontal radius, the IRIS's 2 x its 0.5 m sphere. Gains in m/s
 # scale by 0.3, gains in m^2/s by 0.09 (v_sep = k r / |r|^2), gains in 1/s stay.
 defaults:
-  - override /sensor: uwb
+  - override /sensor: uwb_cf         # UWB + PDoA; the radio a Crazyflie really has is sensor=uwb_twr (range only)
 platform: crazyflie
 sim:
   takeoff_altitude_m: 1.0            # indoors at about 1 m (issue 19)
@@ -58,11 +58,8 @@ flocking:
     r0_frict_m: 0.3
     v_frict_ms: 0.15
     a_frict: 0.75
-sensor:
+sensor:                              # the channel only: the range error is the profile's (sensor=uwb_cf, uwb_twr, miluv)
   uwb:
-    range_sigma_m: 0.1               # Li et al.'s simulation of the same deck (devObser = 0.1 m)
-    range_outlier_min_m: 0.15        # estimates, scaled with the world
-    range_outlier_max_m: 0.9
     channel: tdma                    # one shared channel: the pairs range in turn
     twr_rate_hz: 250.0               # Bitcraze TWR-TDMA: 4 ms slots, one ranging per slot
     max_age_s: 1.0                   # Li et al.'s firmware stops flying after ~1 s without a range

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from i2sl.contracts.readings import refuse_channels
 from i2sl.errors import UserError
 
 MODEL_CONTROLLERS = ("learned", "exported", "distilled", "onnx", "c")  # controllers made from models/iter<i>
@@ -23,7 +24,8 @@ MODEL_CONTROLLERS = ("learned", "exported", "distilled", "onnx", "c")  # control
 
 def refuse_unfit(path: str | Path, kind: str, trained_followers: int, trained_floor_dbm: float, *, followers: int,
                  floor_dbm: float, baked_vmax_ms: float | None = None, vmax_ms: float | None = None,
-                 k_strongest: int | None = None) -> None:
+                 k_strongest: int | None = None, trained_messages: bool = False,
+                 messages: bool | None = None) -> None:
     """Refuse a model that cannot fly this swarm and radio.
 
     Args:
@@ -36,6 +38,8 @@ def refuse_unfit(path: str | Path, kind: str, trained_followers: int, trained_fl
         baked_vmax_ms: for a format with the bound in its code (ONNX, C), that bound [m/s].
         vmax_ms: ``flocking.vmax_ms`` of this run [m/s] (checked against ``baked_vmax_ms``).
         k_strongest: ``sensor.k_strongest`` of this run, where the loader checks it (the checkpoint's).
+        trained_messages: the model reads the 8 message and own-state channels (``sensor.messages``).
+        messages: ``sensor.messages`` of this run (None: not checked here).
 
     Raises:
         UserError: another vmax than the one built in; a ``paper`` network of another swarm size, or
@@ -50,6 +54,8 @@ def refuse_unfit(path: str | Path, kind: str, trained_followers: int, trained_fl
     if kind == "paper" and k_strongest:
         raise UserError(f"sensor.k_strongest={k_strongest}: a model=paper network ({path}) reads every "
                         "follower in id order; the k strongest neighbours need model=set")
+    if messages is not None and trained_messages != messages:
+        raise UserError(refuse_channels(path, trained_messages))
     if trained_floor_dbm != floor_dbm:
         raise UserError(f"{path}: trained with sensor sensitivity {trained_floor_dbm} dBm, "
                         f"this run's sensor.sensitivity_dbm is {floor_dbm}")

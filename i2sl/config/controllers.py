@@ -65,7 +65,8 @@ def load_learned(cfg: I2SLConfig, iteration: int, followers: int) -> ReadingsCon
         raise UserError(f"no model for iteration {iteration}: {path} is missing (run `i2sl train iteration={iteration}`)")
     ctrl = load_learned_controller(path, cfg.flocking.vmax_ms)
     refuse_unfit(path, ctrl.kind, ctrl.followers, ctrl.floor_dbm, followers=followers,
-                 floor_dbm=cfg.sensor.sensitivity_dbm, k_strongest=cfg.sensor.k_strongest)
+                 floor_dbm=cfg.sensor.sensitivity_dbm, k_strongest=cfg.sensor.k_strongest,
+                 trained_messages=ctrl.messages, messages=cfg.sensor.messages)
     return ctrl
 
 

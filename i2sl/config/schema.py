@@ -16,6 +16,7 @@ from i2sl.artefacts.formats import EXPORT_FORMATS, export_format_names
 from i2sl.config.controllers import controller_names
 from i2sl.control.il4mrc import IL4MRCConfig
 from i2sl.errors import check
+from i2sl.estimation.own_state import OwnStateNoise
 from i2sl.flocking.config import FlockingConfig
 from i2sl.policy.config import DistillConfig, ModelConfig, TrainerConfig
 from i2sl.rollout.config import (
@@ -205,6 +206,7 @@ class I2SLConfig:
     leader: LeaderConfig = field(default_factory=LeaderConfig)
     flocking: FlockingConfig = field(default_factory=FlockingConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)
+    own_state: OwnStateNoise = field(default_factory=OwnStateNoise)  # each drone's onboard estimate (sensor.messages)
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
     iteration: IterationConfig = field(default_factory=IterationConfig)
     beta: BetaConfig = field(default_factory=BetaConfig)
@@ -238,6 +240,11 @@ class I2SLConfig:
               f"must be < sim.takeoff_altitude_m={self.sim.takeoff_altitude_m} (a descent would reach the ground)")
         self.faults.check_swarm(self.swarm.followers, self.experiment.max_duration_s)
         RADIOS[self.sensor.family].check_swarm(self.sensor, self.swarm.followers)
+        check(not self.sensor.messages or RADIOS[self.sensor.family].carries_messages(self.sensor), "sensor.messages",
+              self.sensor.messages, f"sensor.family={self.sensor.family} has no ranging exchange to carry messages "
+              "(a uwb profile has: sensor=uwb_twr)")
+        check(not self.sensor.messages or not self.sensor.k_strongest, "sensor.messages", self.sensor.messages,
+              f"needs the agent-indexed readings; set sensor.k_strongest=0 (now {self.sensor.k_strongest})")
 
 
 def register() -> None:

@@ -1,8 +1,24 @@
 """The layout of one follower's wireless readings and their recent history.
 
-A reading of agent j by follower i holds 4 channels, in this order: RSS [dBm], azimuth [rad,
+A reading of agent j by follower i holds 4 link channels, in this order: RSS [dBm], azimuth [rad,
 0..2pi, world frame], elevation [rad], valid (1.0 received, 0.0 lost below the sensitivity).
-Lost readings carry the sensitivity floor as RSS and 0 angles, so every value is finite.
+Lost readings carry the sensitivity floor as RSS and 0 angles, so every value is finite. A
+range-only radio (``sensor.uwb.angles=false``) writes 0 in both angle channels.
+
+With ``sensor.messages`` (a radio that carries a few bytes on its ranging exchange: ``family=uwb``)
+every reading holds 8 more channels, :data:`STATE_CHANNELS`, so C = 12:
+
+- 4 .. 7, the **message** of agent j, on the same exchange as its range (so with the same rate,
+  age and loss): j's horizontal velocity estimate vx, vy [m/s], its yaw rate [rad/s] and its
+  height [m], as Li et al. 2020 (arXiv 2003.05853) send them. Lost with the range: 0 when
+  ``valid`` is 0.
+- 8 .. 11, follower i's **own state** from its onboard estimator (:mod:`i2sl.estimation.own_state`:
+  the Crazyflie's Flow deck v2 and Kalman estimator): vx, vy [m/s], yaw rate [rad/s], height [m].
+  The same in every reading of one follower at one step, and present whether the link was
+  received or not (a lost reading keeps them).
+
+Velocities are in the drone's own yaw frame; yaw is fixed in i2sl, so that is the world frame.
+:func:`lost_mask` says which channels a lost reading clears (every consumer sanitises by it).
 """
 
 from __future__ import annotations
@@ -12,7 +28,56 @@ from dataclasses import dataclass
 import numpy as np
 
 RSS, AZ, EL, VALID = 0, 1, 2, 3
-CHANNELS = ("rss_dbm", "azimuth_rad", "elevation_rad", "valid")
+CHANNELS = ("rss_dbm", "azimuth_rad", "elevation_rad", "valid")  # the link channels, every radio
+MSG_VX, MSG_VY, MSG_YAW_RATE, MSG_HEIGHT = 4, 5, 6, 7  # agent j's message (sensor.messages)
+OWN_VX, OWN_VY, OWN_YAW_RATE, OWN_HEIGHT = 8, 9, 10, 11  # follower i's own estimate (sensor.messages)
+STATE_CHANNELS = ("msg_vx_mps", "msg_vy_mps", "msg_yaw_rate_radps", "msg_height_m",
+                  "own_vx_mps", "own_vy_mps", "own_yaw_rate_radps", "own_height_m")
+MESSAGE = slice(MSG_VX, MSG_HEIGHT + 1)
+OWN = slice(OWN_VX, OWN_HEIGHT + 1)
+
+
+def channel_names(messages: bool) -> tuple[str, ...]:
+    """The channels of one reading: the 4 link channels, then with ``messages`` the 8 state channels."""
+    return CHANNELS + STATE_CHANNELS if messages else CHANNELS
+
+
+def channel_count(messages: bool) -> int:
+    """C, the channels of one reading (4, or 12 with ``sensor.messages``)."""
+    return len(channel_names(messages))
+
+
+def lost_mask(channels: int) -> np.ndarray:
+    """(C,) bool, the channels a lost reading clears: the link and message channels, never the own state."""
+    if channels not in (len(CHANNELS), len(CHANNELS) + len(STATE_CHANNELS)):
+        raise ValueError(f"a reading has {len(CHANNELS)} or {len(CHANNELS) + len(STATE_CHANNELS)} channels, not {channels}")
+    mask = np.ones(channels, dtype=bool)
+    mask[OWN.start:OWN.stop] = False
+    return mask
+
+
+def lost_reading(channels: int, floor_dbm: float) -> np.ndarray:
+    """(C,) float32 what a lost reading's cleared channels hold: RSS at the floor, every other 0."""
+    out = np.zeros(channels, dtype=np.float32)
+    out[RSS] = floor_dbm
+    return out
+
+
+def lose(readings: np.ndarray, lost: np.ndarray, floor_dbm: float) -> np.ndarray:
+    """``readings`` (..., C) with the readings where ``lost`` (...) is True cleared (own state kept)."""
+    c = readings.shape[-1]
+    clear = lost[..., None] & lost_mask(c)
+    return np.where(clear, lost_reading(c, floor_dbm).astype(readings.dtype), readings)
+
+
+def refuse_channels(path: object, trained_messages: bool) -> str:
+    """The line refusing a model whose reading channels this run's readings do not have (or have more of)."""
+    if trained_messages:
+        return (f"{path}: the model reads each neighbour's message and its own state (sensor.messages=true, 12 "
+                "channels per reading); these readings have only the 4 radio channels (fly a profile with messages, "
+                "e.g. sensor=uwb_twr)")
+    return (f"{path}: the model reads the 4 radio channels only; these readings carry messages (12 channels): "
+            "fly it with sensor.messages=false, or train one under this profile")
 
 
 @dataclass(frozen=True, slots=True)
@@ -20,7 +85,7 @@ class ReadingWindow:
     """What a sensor-only controller may see: each follower's own last H readings.
 
     Attributes:
-        readings: (E, F, H, N, 4) float32; [e, i, h, j] is follower i's reading of agent j,
+        readings: (E, F, H, N, C) float32; [e, i, h, j] is follower i's reading of agent j,
             h = H-1 the newest. j = 0 is the leader; j = i + 1 (the follower itself) is invalid.
             Before H steps have passed the oldest reading is repeated (edge padding).
             With ``ids`` the last axis but one holds 1 + k slots instead of N agents: slot 0 the
@@ -28,10 +93,17 @@ class ReadingWindow:
             (:func:`strongest`), each slot that agent's own history.
         ids: None (agent-indexed), or (E, F, 1 + k) int64 agent id of each slot (-1: empty slot,
             all its readings lost).
+
+    C is 4, or 12 with ``sensor.messages`` (the module docstring).
     """
 
     readings: np.ndarray
     ids: np.ndarray | None = None
+
+    @property
+    def channels(self) -> int:
+        """Channels per reading (C)."""
+        return self.readings.shape[-1]
 
     @property
     def followers(self) -> int:
@@ -39,11 +111,11 @@ class ReadingWindow:
         return self.readings.shape[1]
 
     def leader(self) -> np.ndarray:
-        """(E, F, H, 4) each follower's readings of the leader."""
+        """(E, F, H, C) each follower's readings of the leader."""
         return self.readings[:, :, :, 0, :]
 
     def neighbours(self) -> np.ndarray:
-        """(E, F, H, K, 4) each follower's readings of the other followers.
+        """(E, F, H, K, C) each follower's readings of the other followers.
 
         Agent-indexed: K = F - 1, ascending id. Selected (``ids``): the k slots, strongest first.
         """
@@ -57,15 +129,15 @@ class ReadingWindow:
 
 
     def rows(self) -> tuple[np.ndarray, np.ndarray]:
-        """One row per follower: ((E F, H, 4) leader readings, (E F, K, H, 4) neighbour readings),
+        """One row per follower: ((E F, H, C) leader readings, (E F, K, H, C) neighbour readings),
         float32, the neighbours as :meth:`neighbours` orders them (what an exported runner reads)."""
         e, f, h, _, c = self.readings.shape
         lead = np.ascontiguousarray(self.leader(), dtype=np.float32).reshape(e * f, h, c)
-        nb = np.moveaxis(self.neighbours(), 2, 3)  # (E, F, K, H, 4)
+        nb = np.moveaxis(self.neighbours(), 2, 3)  # (E, F, K, H, C)
         return lead, np.ascontiguousarray(nb, dtype=np.float32).reshape(e * f, nb.shape[2], h, c)
 
     def slots(self) -> np.ndarray:
-        """(E F, 1 + K, H, 4) float32, one row per follower: slot 0 its leader readings, slots 1..K its
+        """(E F, 1 + K, H, C) float32, one row per follower: slot 0 its leader readings, slots 1..K its
         neighbours as :meth:`rows` gives them (the layout of the C export, the MCU and ``i2sl.env``)."""
         lead, nb = self.rows()
         return np.concatenate([lead[:, None], nb], axis=1)
@@ -88,7 +160,7 @@ def strongest(readings: np.ndarray, k: int, ids: np.ndarray | None = None) -> tu
     permuting the agents permutes the selection and leaves the selected readings unchanged.
 
     Args:
-        readings: (E, F, L, 4) one step's readings; slot l holds agent l (``ids`` None), or agent
+        readings: (E, F, L, C) one step's readings; slot l holds agent l (``ids`` None), or agent
             ``ids[e, i, l]``.
         k: readings kept per follower (>= 1).
         ids: (E, F, L) int agent id of each slot, -1 for an empty slot; None when slot = agent id.

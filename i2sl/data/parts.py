@@ -20,7 +20,14 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from i2sl.data.manifest import check_table, file_sha256
-from i2sl.data.schema import FLIGHT, SAMPLES, flight_schema, followers_of, samples_schema
+from i2sl.data.schema import (
+    FLIGHT,
+    SAMPLES,
+    channels_of,
+    flight_schema,
+    followers_of,
+    samples_schema,
+)
 from i2sl.errors import UserError
 
 # Fixed writer settings: part of what makes the bytes (and so the content hash) reproducible.
@@ -48,7 +55,7 @@ def expected_schema(table: str, schema: pa.Schema) -> pa.Schema | None:
     """The schema i2sl.data.schema declares for a known table (None for other tables)."""
     if table == SAMPLES:
         try:
-            return samples_schema(followers_of(schema))
+            return samples_schema(followers_of(schema), channels_of(schema))
         except ValueError as e:
             raise ValueError(f"table samples: {e}; build batches with samples_batch") from None
     return flight_schema() if table == FLIGHT else None

@@ -24,7 +24,7 @@ from typing import NamedTuple
 import numpy as np
 import pyarrow as pa
 
-from i2sl.contracts.readings import CHANNELS
+from i2sl.contracts.readings import CHANNELS, STATE_CHANNELS
 from i2sl.errors import UserError
 
 SCHEMA_VERSION = "1.2"  # 1.1: flight rows carry their iteration; 1.2: samples carry label_reynolds_sum
@@ -85,6 +85,7 @@ FROM_ID, TO_ID, KIND, RANGE_M, TRUTH_RANGE_M, FPP_DBM = "from_id", "to_id", "kin
 RANGE_KINDS = ("inter", "anchor")  # a range between two robots, or a robot and a fixed anchor
 
 OBS_CHANNELS = len(CHANNELS)  # 4: rss_dbm, azimuth, elevation, valid
+READING_WIDTHS = (OBS_CHANNELS, OBS_CHANNELS + len(STATE_CHANNELS))  # 4, or 12 with the message and own-state channels
 VEC = 3  # x, y, z of a velocity
 
 EXECUTED_BY_VALUES = ("expert", "learner", "hold", "blend")  # index = the int8 code in the dictionary
@@ -123,7 +124,9 @@ COLUMN_DOCS: dict[str, tuple[ColumnDoc, ...]] = {
         ColumnDoc(LEADER_OBS, "fixed_size_list<float32>[4]", "dBm, rad, rad, -",
                   "the follower's reading of the leader: rss_dbm, azimuth, elevation, valid"),
         ColumnDoc(NEIGHBOR_OBS, "fixed_size_list<float32>[(F-1)*4]", "dBm, rad, rad, -",
-                  "readings of the other followers in ascending id order, 4 values each"),
+                  "readings of the other followers in ascending id order, 4 values each; with sensor.messages "
+                  "both reading columns hold 12 values per reading (the 8 message and own-state channels of "
+                  "i2sl.contracts.readings follow the 4)"),
         ColumnDoc(LABEL_MIGRATION, "fixed_size_list<float32>[3]", "m/s", "oracle v_mig (eq. 4)"),
         ColumnDoc(LABEL_REYNOLDS, "fixed_size_list<float32>[3]", "m/s",
                   "oracle v_sep + v_coh (eq. 2 + 3), unbounded"),
@@ -223,14 +226,17 @@ def _metadata(table: str, **extra: object) -> dict[str, str]:
     return {META_VERSION: SCHEMA_VERSION, META_TABLE: table, **{k: str(v) for k, v in extra.items()}}
 
 
-def samples_schema(followers: int) -> pa.Schema:
-    """The ``samples`` schema for swarms of ``followers`` followers (F >= 2).
+def samples_schema(followers: int, channels: int = OBS_CHANNELS) -> pa.Schema:
+    """The ``samples`` schema for swarms of ``followers`` followers (F >= 2), ``channels`` per reading.
 
     F = 1 is refused: ``neighbor_obs`` would be a 0-wide fixed_size_list, which parquet cannot
-    round-trip (pyarrow 26 fails to read it back).
+    round-trip (pyarrow 26 fails to read it back). ``channels`` is 4, or 12 with ``sensor.messages``
+    (:mod:`i2sl.contracts.readings`): the message and own-state channels widen both reading columns.
     """
     if followers < 2:
         raise ValueError(f"followers={followers}: must be >= 2 (neighbor_obs needs a neighbour)")
+    if channels not in READING_WIDTHS:
+        raise ValueError(f"channels={channels}: a reading has {READING_WIDTHS[0]} or {READING_WIDTHS[1]} channels")
     return pa.schema(
         [
             (ITERATION, pa.int16()),
@@ -238,8 +244,8 @@ def samples_schema(followers: int) -> pa.Schema:
             (STEP, pa.int32()),
             (T, _F32),
             (AGENT, pa.int16()),
-            (LEADER_OBS, _vec(OBS_CHANNELS)),
-            (NEIGHBOR_OBS, _vec((followers - 1) * OBS_CHANNELS)),
+            (LEADER_OBS, _vec(channels)),
+            (NEIGHBOR_OBS, _vec((followers - 1) * channels)),
             (LABEL_MIGRATION, _vec(VEC)),
             (LABEL_REYNOLDS, _vec(VEC)),
             (LABEL_REYNOLDS_SUM, _vec(VEC)),
@@ -289,6 +295,11 @@ def ranges_schema(**meta: object) -> pa.Schema:
     return pa.schema([(T_S, f64), (STEP, pa.int32()), (KIND, pa.string()), (FROM_ROBOT, pa.string()),
                       (TO_NODE, pa.string()), (FROM_ID, pa.int16()), (TO_ID, pa.int16()), (RANGE_M, f64),
                       (TRUTH_RANGE_M, f64), (FPP_DBM, f64)], metadata=_metadata(RANGES, **meta))
+
+
+def channels_of(schema: pa.Schema) -> int:
+    """Channels per reading of a ``samples`` schema (the width of ``leader_obs``: 4, or 12 with messages)."""
+    return schema.field(LEADER_OBS).type.list_size
 
 
 def followers_of(schema: pa.Schema) -> int:
@@ -366,8 +377,8 @@ def samples_batch(
     Args:
         followers: F, fixes the width of ``neighbor_obs``.
         iteration, episode, step, t, agent: (R,) or scalars (broadcast); t in [s], agent 1..F.
-        leader_obs: (R, 4) reading of the leader (see i2sl.contracts.readings).
-        neighbor_obs: (R, F-1, 4) or (R, (F-1)*4) readings of the other followers, ascending id.
+        leader_obs: (R, C) reading of the leader, C = 4 or 12 (see i2sl.contracts.readings).
+        neighbor_obs: (R, F-1, C) or (R, (F-1)*C) readings of the other followers, ascending id.
         label_migration, label_reynolds, label_reynolds_sum, label_command: (R, 3) oracle terms [m/s].
         action: (R, 3) executed velocity setpoint [m/s].
         executed_by: (R,) or scalar, "expert"/"learner"/"hold"/"blend" or their codes 0/1/2/3.
@@ -377,7 +388,8 @@ def samples_batch(
         A batch with exactly :func:`samples_schema` (followers).
     """
     rows = int(np.shape(leader_obs)[0])
-    schema = samples_schema(followers)
+    channels = int(np.shape(leader_obs)[-1]) if np.ndim(leader_obs) == 2 else OBS_CHANNELS
+    schema = samples_schema(followers, channels)
     codes = _codes(EXECUTED_BY, executed_by, rows, EXECUTED_BY_VALUES)
     columns = [
         _column(ITERATION, iteration, rows, np.int16),
@@ -385,8 +397,8 @@ def samples_batch(
         _column(STEP, step, rows, np.int32),
         _column(T, t, rows, np.float32),
         _column(AGENT, agent, rows, np.int16),
-        _fixed(LEADER_OBS, leader_obs, rows, OBS_CHANNELS),
-        _fixed(NEIGHBOR_OBS, neighbor_obs, rows, (followers - 1) * OBS_CHANNELS),
+        _fixed(LEADER_OBS, leader_obs, rows, channels),
+        _fixed(NEIGHBOR_OBS, neighbor_obs, rows, (followers - 1) * channels),
         _fixed(LABEL_MIGRATION, label_migration, rows, VEC),
         _fixed(LABEL_REYNOLDS, label_reynolds, rows, VEC),
         _fixed(LABEL_REYNOLDS_SUM, label_reynolds_sum, rows, VEC),

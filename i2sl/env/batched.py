@@ -159,7 +159,7 @@ class BatchedSwarmEnv:
             terminated (E,) and truncated (E,): the worlds whose flight ended at this state.
         """
         w, st = self.world, self.state
-        readings, self._sensor_state = w.sense_step(st.pos, self._sensor_state, self._rng)  # (E, F, N, 4)
+        readings, self._sensor_state = w.sense_step(st.pos, self._sensor_state, self._rng, st.vel)  # (E, F, N, C)
         self.window = self._buffer.push(readings, w.link_ids(st.pos) if w.sensor.k_strongest else None)
         self._pilot, self._lead_cmd = pilot_command(self._pilot, st.pos[:, 0, :])
         m = step_metrics(st.pos, st.vel, w.sim.collision_distance_m, w.sim.separation_distance_m,

@@ -8,7 +8,8 @@ import numpy as np
 import torch
 
 from i2sl.contracts.controllers import ReadingsController
-from i2sl.contracts.readings import ReadingWindow
+from i2sl.contracts.readings import ReadingWindow, refuse_channels
+from i2sl.errors import UserError
 from i2sl.policy.checkpoint import load_checkpoint
 from i2sl.policy.models import I2SLNet
 
@@ -25,15 +26,19 @@ class LearnedController(ReadingsController):
         self.kind = kind  # model.name it was trained with ("paper": a fixed swarm size)
         self.followers = net.layout.followers  # the swarm size it was trained for
         self.floor_dbm = net.layout.floor_dbm  # the sensor sensitivity it was trained with [dBm]
+        self.messages = net.layout.messages  # it reads the message and own-state channels
+        self.path = ""  # where it was loaded from (named in a refusal)
 
     @torch.inference_mode()
     def heads(self, window: ReadingWindow) -> tuple[torch.Tensor, torch.Tensor]:
         """F1's and F2's outputs (E F, 3) each [m/s], unbounded: the two parts of the command."""
-        e, f, h, _, c = window.readings.shape  # (E, F, H, N, 4)
+        e, f, h, _, c = window.readings.shape  # (E, F, H, N, C)
         if h != self.history:
             raise ValueError(f"reading window has {h} states, the model needs {self.history}")
+        if c != self.net.layout.raw_channels:
+            raise UserError(refuse_channels(self.path or "the learned model", self.messages))
         lead = torch.from_numpy(np.ascontiguousarray(window.leader(), dtype=np.float32)).reshape(e * f, h, c)
-        nb = np.moveaxis(window.neighbours(), 2, 3)  # (E, F, K, H, 4): the other followers, or the k strongest
+        nb = np.moveaxis(window.neighbours(), 2, 3)  # (E, F, K, H, C): the other followers, or the k strongest
         nb = torch.from_numpy(np.ascontiguousarray(nb, dtype=np.float32)).reshape(e * f, nb.shape[2], h, c)
         return self.net(lead, nb)
 
@@ -58,4 +63,6 @@ def load_learned_controller(path: str | Path, vmax_ms: float) -> LearnedControll
     with :attr:`LearnedController.kind`, ``followers`` and ``floor_dbm``).
     """
     net, model_cfg, _ = load_checkpoint(Path(path))
-    return LearnedController(net, vmax_ms, kind=model_cfg.name)
+    ctrl = LearnedController(net, vmax_ms, kind=model_cfg.name)
+    ctrl.path = str(path)
+    return ctrl

@@ -35,7 +35,7 @@ def teacher_labels(net: I2SLNet, data: TrainingData, batch: int = 16384) -> tupl
     rey = np.empty((len(data), 3), np.float32)
     for a in range(0, len(data), batch):
         w = widx[a:a + batch]  # (B, H) row indices of each window
-        n = nb[w].transpose(1, 2)  # (B, K, H, 4)
+        n = nb[w].transpose(1, 2)  # (B, K, H, C)
         m, r = net(lead[w], n)
         mig[a:a + batch], rey[a:a + batch] = m.numpy(), r.numpy()
     return mig, rey

@@ -1,11 +1,13 @@
 """Feature layout of the learned controller: how raw readings become network inputs (torch).
 
-Raw reading channels (i2sl.contracts.readings): rss_dbm, azimuth [rad], elevation [rad], valid.
+Raw reading channels (i2sl.contracts.readings): rss_dbm, azimuth [rad], elevation [rad], valid,
+and with ``messages`` the 8 message and own-state channels after them.
 Encodings:
-- ``raw`` (the paper): [rss, azimuth, elevation, valid];
-- ``sincos``: [rss, cos az, sin az, elevation, valid] (no jump at azimuth 0 / 2 pi).
+- ``raw`` (the paper): [rss, azimuth, elevation, valid] (+ the 8, as they are);
+- ``sincos``: [rss, cos az, sin az, elevation, valid] (+ the 8) (no jump at azimuth 0 / 2 pi).
 Every encoded channel is then standardised with statistics fitted on the training part.
-Non-finite inputs are treated as lost readings, so a corrupted reading can never reach a weight.
+Non-finite inputs are treated as lost readings, so a corrupted reading can never reach a weight;
+a lost reading keeps its own-state channels (the follower knows itself), non-finite ones read 0.
 """
 
 from __future__ import annotations
@@ -15,7 +17,9 @@ from dataclasses import dataclass
 import torch
 
 RSS, AZ, EL, VALID = 0, 1, 2, 3
-ENCODED_CHANNELS = {"raw": 4, "sincos": 5}
+ENCODED_CHANNELS = {"raw": 4, "sincos": 5}  # encoded link channels
+STATE = 8  # the message and own-state channels (i2sl.contracts.readings.STATE_CHANNELS), when present
+OWN_FIRST = 8  # raw index of the first own-state channel (i2sl.contracts.readings.OWN)
 
 
 @dataclass(frozen=True)
@@ -27,36 +31,66 @@ class FeatureLayout:
         history: states per window H.
         followers: swarm size F the model was trained for.
         floor_dbm: RSS written for lost readings (the sensitivity) [dBm].
+        messages: readings carry the 8 message and own-state channels (``sensor.messages``).
     """
 
     encoding: str
     history: int
     followers: int
     floor_dbm: float
+    messages: bool = False
 
     @property
     def channels(self) -> int:
         """Encoded channels per reading."""
-        return ENCODED_CHANNELS[self.encoding]
+        return ENCODED_CHANNELS[self.encoding] + (STATE if self.messages else 0)
+
+    @property
+    def raw_channels(self) -> int:
+        """Raw channels per reading (4, or 12 with messages)."""
+        return 4 + (STATE if self.messages else 0)
+
+    @property
+    def valid_index(self) -> int:
+        """Index of the valid flag among the encoded channels."""
+        return ENCODED_CHANNELS[self.encoding] - 1
 
     def to_dict(self) -> dict:
-        return {"encoding": self.encoding, "history": self.history, "followers": self.followers,
-                "floor_dbm": self.floor_dbm}
+        out = {"encoding": self.encoding, "history": self.history, "followers": self.followers,
+               "floor_dbm": self.floor_dbm}
+        if self.messages:  # absent from the files of models without messages (their bytes unchanged)
+            out["messages"] = True
+        return out
 
 
 def sanitize(readings: torch.Tensor, floor_dbm: float) -> torch.Tensor:
-    """Readings (..., 4) with every non-finite or invalid reading set to the lost value."""
-    finite = torch.isfinite(readings).all(dim=-1, keepdim=True)
+    """Readings (..., 4 or 12) with every non-finite or invalid reading set to the lost value.
+
+    The link and message channels decide (a non-finite one loses the reading); the own-state
+    channels survive a lost reading, a non-finite one reads 0.
+    """
+    link = readings[..., :OWN_FIRST]
+    finite = torch.isfinite(link).all(dim=-1, keepdim=True)
     ok = finite & (readings[..., VALID:VALID + 1] > 0.5)
-    lost = torch.zeros_like(readings)
+    lost = torch.zeros_like(link)
     lost[..., RSS] = floor_dbm
-    return torch.where(ok, torch.nan_to_num(readings), lost)
+    kept = torch.where(ok, torch.nan_to_num(link), lost)
+    if readings.shape[-1] <= OWN_FIRST:
+        return kept
+    own = readings[..., OWN_FIRST:]
+    return torch.cat([kept, torch.where(torch.isfinite(own), own, torch.zeros_like(own))], dim=-1)
+
+
+def received_mask(readings: torch.Tensor) -> torch.Tensor:
+    """(...) bool, readings (..., 4 or 12) that arrived: valid, with finite link and message channels."""
+    return (readings[..., VALID] > 0.5) & torch.isfinite(readings[..., :OWN_FIRST]).all(-1)
 
 
 def encode(readings: torch.Tensor, layout: FeatureLayout) -> torch.Tensor:
-    """Encode readings (..., 4) into (..., C) (not yet standardised)."""
+    """Encode readings (..., 4 or 12) into (..., C) (not yet standardised)."""
     r = sanitize(readings, layout.floor_dbm)
     if layout.encoding == "raw":
         return r
     az = r[..., AZ]
-    return torch.stack([r[..., RSS], torch.cos(az), torch.sin(az), r[..., EL], r[..., VALID]], dim=-1)
+    enc = torch.stack([r[..., RSS], torch.cos(az), torch.sin(az), r[..., EL], r[..., VALID]], dim=-1)
+    return torch.cat([enc, r[..., 4:]], dim=-1) if r.shape[-1] > 4 else enc

@@ -6,7 +6,7 @@ import torch
 from torch import nn
 
 from i2sl.policy.config import ModelConfig
-from i2sl.policy.features import VALID, FeatureLayout, encode
+from i2sl.policy.features import FeatureLayout, encode, received_mask
 
 _ACT = {"sigmoid": nn.Sigmoid, "relu": nn.ReLU, "tanh": nn.Tanh, "silu": nn.SiLU}
 
@@ -59,13 +59,13 @@ class I2SLNet(nn.Module):
         self.std.copy_(torch.clamp(std, min=1e-6))
 
     def normalise(self, raw: torch.Tensor) -> torch.Tensor:
-        """Encoded, standardised inputs (..., C) of raw readings (..., 4)."""
+        """Encoded, standardised inputs (..., C) of raw readings (..., 4 or 12)."""
         return (encode(raw, self.layout) - self.mean) / self.std
 
     def received(self, neighbours: torch.Tensor) -> torch.Tensor:
         """(B, K) bool, the neighbour joins F2's mean: its newest reading (``received=newest``) or any
         reading of its window (``received=window``) arrived valid and finite; neighbours (B, K, H, 4)."""
-        ok = (neighbours[..., VALID] > 0.5) & torch.isfinite(neighbours).all(-1)  # (B, K, H)
+        ok = received_mask(neighbours)  # (B, K, H)
         return ok.any(-1) if self.received_rule == "window" else ok[..., -1]
 
     def window_received(self, got: torch.Tensor, w: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from i2sl.policy.config import ModelConfig, TrainerConfig
-from i2sl.policy.features import FeatureLayout, encode
+from i2sl.policy.features import FeatureLayout, encode, received_mask
 from i2sl.policy.models import I2SLNet
 from i2sl.policy.windows import split_by_episode, window_index
 
@@ -22,8 +22,8 @@ class TrainingData:
 
     Attributes:
         iteration, episode, agent, step: (R,) row keys.
-        leader: (R, 4) float32 readings of the leader.
-        neighbours: (R, K, 4) float32 readings of the other followers (ascending id).
+        leader: (R, C) float32 readings of the leader (C = 4, or 12 with messages).
+        neighbours: (R, K, C) float32 readings of the other followers (ascending id).
         label_migration, label_reynolds: (R, 3) float32 expert labels [m/s].
         label_reynolds_sum: (R, 3) float32, the sum part of ``label_reynolds`` (``model.pooling=split``
             only; None otherwise).
@@ -61,15 +61,16 @@ class TrainResult:
 
 def fit_normalisation(net: I2SLNet, leader: torch.Tensor, neighbours: torch.Tensor) -> None:
     """Per-channel mean/std of the encoded training inputs (received readings only)."""
-    enc = torch.cat([encode(leader, net.layout), encode(neighbours.reshape(-1, 4), net.layout)])
-    got = enc[:, -1] > 0.5  # the valid channel is last in both encodings
+    enc = torch.cat([encode(leader, net.layout), encode(neighbours.reshape(-1, leader.shape[-1]), net.layout)])
+    v = net.layout.valid_index
+    got = enc[:, v] > 0.5
     sample = enc[got] if got.any() else enc
     mean, std = sample.mean(dim=0), sample.std(dim=0)
     # a channel that never varied in training (e.g. elevation when every quad flew at 45 m) is
     # left unscaled: dividing by its ~0 spread would blow up the first different value in flight
     flat = ~(std > 1e-3)
     mean, std = torch.where(flat, 0.0, mean), torch.where(flat, 1.0, std)
-    mean[-1], std[-1] = 0.0, 1.0  # the valid flag stays 0/1
+    mean[v], std[v] = 0.0, 1.0  # the valid flag stays 0/1
     net.set_normalisation(mean, std)
 
 
@@ -169,7 +170,7 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
         e_lead = net.normalise(lead).to(device)  # (R, C)
         # neighbours first, (K, R, C): a batch's windows gather into (K, B, H, C) in one copy
         e_nb = net.normalise(nb).transpose(0, 1).contiguous().to(device)
-        got = ((nb[:, :, 3] > 0.5) & torch.isfinite(nb).all(-1)).T.contiguous().to(device)  # (K, R) received
+        got = received_mask(nb).T.contiguous().to(device)  # (K, R) received
     del lead, nb
     widx = widx.to(device)
     net.to(device)

@@ -30,8 +30,8 @@ class Chunk:
     """Columns of a chunk of rows (numpy), ready for the data layer's batch builders.
 
     Attributes:
-        samples: dict with episode (R,), step (R,), t (R,), agent (R,), leader_obs (R, 4),
-            neighbor_obs (R, (F-1)*4), label_migration / label_reynolds / label_reynolds_sum / label_command / action
+        samples: dict with episode (R,), step (R,), t (R,), agent (R,), leader_obs (R, C),
+            neighbor_obs (R, (F-1)*C) (C reading channels, i2sl.contracts.readings), label_migration / label_reynolds / label_reynolds_sum / label_command / action
             (R, 3) [m/s], executed_by (R,) int8 codes.
         flight: dict with episode, step, t, agent (R',), pos / vel / cmd (R', 3).
     """
@@ -40,12 +40,12 @@ class Chunk:
     flight: dict[str, np.ndarray]
 
 
-def _columns(rows: int, frows: int, f: int,
-             episode_dtype: np.dtype) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """Empty sample (rows) and flight (frows) columns of one chunk, in the dtypes rows are built in."""
+def _columns(rows: int, frows: int, f: int, episode_dtype: np.dtype,
+             c: int = 4) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """Empty sample (rows) and flight (frows) columns of one chunk, in the dtypes rows are built in (C = c channels)."""
     samples = {"episode": np.empty(rows, episode_dtype), "step": np.empty(rows, np.int32),
                "t": np.empty(rows, np.float32), "agent": np.empty(rows, np.int16),
-               "leader_obs": np.empty((rows, 4), np.float32), "neighbor_obs": np.empty((rows, (f - 1) * 4), np.float32),
+               "leader_obs": np.empty((rows, c), np.float32), "neighbor_obs": np.empty((rows, (f - 1) * c), np.float32),
                "label_migration": np.empty((rows, 3)), "label_reynolds": np.empty((rows, 3)),
                "label_reynolds_sum": np.empty((rows, 3)),
                "label_command": np.empty((rows, 3)), "action": np.empty((rows, 3)),
@@ -100,20 +100,21 @@ class _ChunkSink:
                             "follower's readings of every agent; set flocking.max_neighbours=0 to collect")
         if self.samples is None:
             self.samples, self.flight = _columns(self.chunk_steps * e * f, self.chunk_steps * e * n, f,
-                                                 self.episode_ids.dtype)
+                                                 self.episode_ids.dtype, rec.readings.shape[-1])
         assert self.flight is not None
         every = live.size == e
         sel = slice(None) if every else live
         # labels of every visited state: the executed expert's answer when it flew this step, else its call
         lab = rec.labels if rec.labels is not None else expert_command(self.world.flocking, rec.pos, rec.vel)
-        r = rec.readings.reshape(e, f * n, 4)
+        c = rec.readings.shape[-1]
+        r = rec.readings.reshape(e, f * n, c)
         s, a, b = self.samples, self.rows, self.rows + live.size * f
         s["episode"][a:b] = np.repeat(self.episode_ids[sel], f)
         s["step"][a:b] = rec.k
         s["t"][a:b] = rec.t
         s["agent"][a:b].reshape(live.size, f)[:] = self.agents
-        s["leader_obs"][a:b].reshape(live.size, f, 4)[:] = rec.readings[sel, :, 0, :]
-        s["neighbor_obs"][a:b].reshape(live.size, -1, 4)[:] = np.take(r, self.nb_flat, axis=1) if every \
+        s["leader_obs"][a:b].reshape(live.size, f, c)[:] = rec.readings[sel, :, 0, :]
+        s["neighbor_obs"][a:b].reshape(live.size, -1, c)[:] = np.take(r, self.nb_flat, axis=1) if every \
             else r[live[:, None], self.nb_flat[None, :]]
         s["label_migration"][a:b].reshape(live.size, f, 3)[:] = lab.migration[sel]
         s["label_reynolds"][a:b].reshape(live.size, f, 3)[:] = lab.reynolds[sel]

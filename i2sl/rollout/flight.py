@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from i2sl.contracts.controllers import ReadingsController, TruthController, TruthView
-from i2sl.contracts.readings import ReadingWindow
+from i2sl.contracts.readings import ReadingWindow, lose
 from i2sl.errors import UserError
 from i2sl.flocking.relative import FlockingCommand
 from i2sl.rollout.dagger import EXPERT, HOLD, LEARNER
@@ -52,16 +52,14 @@ def _reads_readings(policy: FollowerPolicy) -> bool:
 
 
 def silence(readings: np.ndarray, failed: np.ndarray, floor_dbm: float) -> np.ndarray:
-    """Readings (E, F, N, 4) with every follower's reading of a failed follower lost.
+    """Readings (E, F, N, C) with every follower's reading of a failed follower lost.
 
     ``failed`` (E, F) marks the failed followers (agent j + 1); a lost reading carries the
-    sensitivity floor ``floor_dbm`` [dBm] as RSS, zero angles and valid 0 (i2sl.contracts.readings).
+    sensitivity floor ``floor_dbm`` [dBm] as RSS, zero angles, valid 0 and no message; the
+    receiver's own state stays (:func:`i2sl.contracts.readings.lose`).
     """
-    out = readings.copy()
     gone = np.concatenate([np.zeros((failed.shape[0], 1), dtype=bool), failed], axis=1)  # (E, N) transmitters
-    lost = np.broadcast_to(gone[:, None, :], out.shape[:3])  # (E, F, N)
-    out[lost] = np.array([floor_dbm, 0.0, 0.0, 0.0], dtype=out.dtype)
-    return out
+    return lose(readings, np.broadcast_to(gone[:, None, :], readings.shape[:3]), floor_dbm)
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,7 +72,7 @@ class StepRecord:
         pos: (E, N, 3) positions [m] the commands were computed from.
         vel: (E, N, 3) velocities [m/s].
         cmd: (E, N, 3) velocity setpoints [m/s] (leader from its pilot, followers from the policy).
-        readings: (E, F, N, 4) float32 readings at this step.
+        readings: (E, F, N, C) float32 readings at this step.
         executed_by: (E, F) int8 EXPERT / LEARNER / HOLD.
         alive: (E,) bool, the flight is still going at this step.
         metrics: per-step metrics, each (E,).
@@ -164,7 +162,7 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
         raise UserError("faults.radio_on=false needs the agent-indexed readings; set flocking.max_neighbours=0")
     for k in range(max_k):
         failed = fault.failed(k * dt, n - 1) if fault is not None else None  # (E, F) bool
-        readings, sensor_state = world.sense_step(state.pos, sensor_state, rng)  # (E, F, N, 4), fresh each step
+        readings, sensor_state = world.sense_step(state.pos, sensor_state, rng, state.vel)  # (E, F, N, C), fresh each step
         if failed is not None and not fault.radio_on and failed.any():
             readings = silence(readings, failed, world.sensor.sensitivity_dbm)
         window = buffer.push(readings, world.link_ids(state.pos) if world.sensor.k_strongest else None)

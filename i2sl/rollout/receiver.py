@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from i2sl.contracts.readings import RSS, ReadingWindow, strongest
+from i2sl.contracts.readings import ReadingWindow, lost_reading, strongest
 
 
 class StrongestReceiver:
@@ -54,7 +54,7 @@ class StrongestReceiver:
             chosen = np.take_along_axis(ids, slot, axis=-1)
         chosen = np.where(ok, chosen, -1)  # (E, F, k) agent ids, -1 empty
         e, f, _ = chosen.shape
-        out = np.empty((e, f, self.history, 1 + self.k, 4), dtype=np.float32)
+        out = np.empty((e, f, self.history, 1 + self.k, readings.shape[-1]), dtype=np.float32)
         for h, (r, rid) in enumerate(self._steps):
             out[:, :, h, 0] = r[:, :, 0]  # the leader
             out[:, :, h, 1:] = self._lookup(r, rid, chosen)
@@ -71,6 +71,5 @@ class StrongestReceiver:
             found = eq.any(axis=-1) & (chosen >= 0)
             at = eq.argmax(axis=-1)
         got = np.take_along_axis(readings, at[..., None], axis=2)  # (E, F, k, 4)
-        lost = np.zeros(4, dtype=np.float32)
-        lost[RSS] = self.floor_dbm
+        lost = lost_reading(readings.shape[-1], self.floor_dbm)
         return np.where(found[..., None], got, lost)

@@ -8,12 +8,13 @@ import numpy as np
 
 from i2sl.contracts.readings import ReadingWindow
 from i2sl.errors import UserError
+from i2sl.estimation.own_state import OwnStateNoise
 from i2sl.flocking.config import FlockingConfig
 from i2sl.physics.interface import Physics, PhysicsFactory, reduced_physics
 from i2sl.rollout.config import LeaderConfig
 from i2sl.rollout.faults import FaultsConfig
+from i2sl.rollout.perception import PerceptionState, estimates, with_state_channels
 from i2sl.rollout.receiver import StrongestReceiver
-from i2sl.sensors.channel import SensorState
 from i2sl.sensors.config import SensorConfig
 from i2sl.sensors.radios import radio_model, stateful
 from i2sl.sensors.step import sense_step
@@ -36,11 +37,12 @@ class World:
     radio: RadioModel
     physics: Physics  # the engine every flight steps through (sim.engine)
     faults: FaultsConfig = field(default_factory=FaultsConfig)  # a failed follower per flight (faults.kind)
+    own_state: OwnStateNoise = field(default_factory=OwnStateNoise)  # the onboard estimator (sensor.messages)
 
     @classmethod
     def build(cls, *, sim: SimConfig, swarm: SwarmConfig, flocking: FlockingConfig,
               sensor: SensorConfig, leader: LeaderConfig, physics: PhysicsFactory | None = None,
-              faults: FaultsConfig | None = None) -> World:
+              faults: FaultsConfig | None = None, own_state: OwnStateNoise | None = None) -> World:
         """Derive the simulator and radio parameters and the physics engine.
 
         ``physics`` builds the engine (the workflow picks it with :func:`i2sl.physics.select.physics_factory`);
@@ -53,7 +55,8 @@ class World:
         params = make_params(sim, swarm, leader.speed_ms)
         return cls(sim=sim, swarm=swarm, flocking=flocking, sensor=sensor, leader=leader,
                    params=params, radio=radio_model(sensor), physics=physics(sim, params),
-                   faults=faults if faults is not None else FaultsConfig())
+                   faults=faults if faults is not None else FaultsConfig(),
+                   own_state=own_state if own_state is not None else OwnStateNoise())
 
     @property
     def neighbour_cap(self) -> int:
@@ -97,7 +100,7 @@ class World:
         return ReadingBuffer(history)
 
     def sense(self, pos: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Readings of positions (E, N, 3): (E, F, N, 4), or (E, F, 1 + k, 4) under the cut-off.
+        """Readings of positions (E, N, 3): (E, F, N, 4), or (E, F, 1 + k, 4) under the cut-off (no messages).
 
         Under the neighbour cut-off a follower receives only the leader (slot 0) and its k nearest
         followers (slots 1..k, nearest first; k = :attr:`heard`, the oracle's k unless
@@ -110,19 +113,30 @@ class World:
             return sense(self.sensor, self.radio, pos, rng)
         return sense_links(self.sensor, self.radio, pos, np.maximum(ids, 0), ids < 0, rng)
 
-    def sense_step(self, pos: np.ndarray, state: SensorState | None,
-                   rng: np.random.Generator) -> tuple[np.ndarray, SensorState | None]:
-        """Readings of positions (E, N, 3) and the next sensor state (None at a flight's start).
+    def sense_step(self, pos: np.ndarray, state: PerceptionState | None, rng: np.random.Generator,
+                   vel: np.ndarray | None = None) -> tuple[np.ndarray, PerceptionState]:
+        """Readings (E, F, N, C) of positions (E, N, 3) and the next perception state (None at a flight's start).
 
-        Memoryless profiles give exactly :meth:`sense` (state stays None); stateful ones (per-link
-        shadowing, packet clocks, CSI hardware) need every follower's link to every agent.
+        Memoryless profiles give exactly :meth:`sense`; stateful ones (per-link shadowing, packet
+        clocks, CSI hardware) need every follower's link to every agent. With ``sensor.messages``
+        the readings gain the message and own-state channels (:mod:`i2sl.rollout.perception`),
+        drawn after the radio's, from the true velocities ``vel`` (E, N, 3) [m/s].
         """
+        radio_state = state.radio if state is not None else None
         if not stateful(self.sensor):
-            return self.sense(pos, rng), None
-        if self.neighbour_cap:
-            raise UserError(f"sensor={self.sensor.profile} keeps per-link state and reads every agent; "
-                            f"set flocking.max_neighbours=0 (now {self.flocking.max_neighbours})")
-        return sense_step(self.sensor, self.radio, pos, state, self.sim.control_dt, rng)
+            readings, radio_state = self.sense(pos, rng), None
+        else:
+            if self.neighbour_cap:
+                raise UserError(f"sensor={self.sensor.profile} keeps per-link state and reads every agent; "
+                                f"set flocking.max_neighbours=0 (now {self.flocking.max_neighbours})")
+            readings, radio_state = sense_step(self.sensor, self.radio, pos, radio_state, self.sim.control_dt, rng)
+        if not self.sensor.messages:
+            return readings, PerceptionState(radio=radio_state)
+        if vel is None:
+            raise ValueError("sensor.messages: sense_step needs the true velocities (vel)")
+        own, est = estimates(self.own_state, state.own if state is not None else None, pos, vel,
+                             self.sim.control_dt, rng)
+        return with_state_channels(readings, est), PerceptionState(radio=radio_state, own=own)
 
 
 class ReadingBuffer:
@@ -135,11 +149,11 @@ class ReadingBuffer:
 
     def __init__(self, history: int) -> None:
         self.history = history
-        self._buf: np.ndarray | None = None  # (2H, E, F, N, 4)
+        self._buf: np.ndarray | None = None  # (2H, E, F, N, C)
         self._count = 0
 
     def push(self, readings: np.ndarray, ids: np.ndarray | None = None) -> ReadingWindow:
-        """Append readings (E, F, N, 4) and return the window (E, F, H, N, 4), oldest first.
+        """Append readings (E, F, N, C) and return the window (E, F, H, N, C), oldest first.
 
         The window is a view, valid until the next push. ``ids`` is ignored: the slots are kept as
         they come (see :class:`~i2sl.rollout.receiver.StrongestReceiver` for the selecting one).

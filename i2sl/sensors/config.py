@@ -70,6 +70,8 @@ class UwbConfig:
     range_outlier_rate: float = 0.01  # probability that a range is a multipath outlier
     range_outlier_min_m: float = 0.5  # outlier excess range, lower bound [m] (always positive: a longer path)
     range_outlier_max_m: float = 3.0  # outlier excess range, upper bound [m]
+    angles: bool = True  # PDoA boards measure azimuth and elevation; false: range only (DW1000 two-way ranging,
+    # the Crazyflie's Loco deck), both angle channels 0 and no field of view
     pdoa_sigma_deg: float = 6.1  # angle noise at boresight [deg]; the phase noise is pi cos(0) times it
     fov_deg: float = 60.0  # half-width of each board's field of view [deg]
     outside_fov: str = "lost"  # "lost" (reading invalid) or "wrapped" (mirrored into the front, as the phase gives)
@@ -223,6 +225,8 @@ class SensorConfig:
     k_strongest: int = 0  # a sensor-only follower keeps the leader and its k strongest follower readings (RSS) per step (0: all)
     hear_nearest: int = 32  # under flocking.max_neighbours with k_strongest: followers each receiver hears, nearest first
     spec: SpecConfig = field(default_factory=SpecConfig)  # used by family=spec
+    messages: bool = False  # each ranging exchange also carries the sender's velocity, yaw rate and height, and each
+    # reading the follower's own estimate of them: 8 more reading channels (i2sl.contracts.readings); family=uwb only
 
     def __post_init__(self) -> None:
         check(self.frequency_mhz > 0, "sensor.frequency_mhz", self.frequency_mhz, "must be > 0")

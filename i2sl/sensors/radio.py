@@ -68,6 +68,14 @@ class Radio:
     def check_swarm(self, cfg: SensorConfig, followers: int) -> None:
         """Refuse a swarm this radio cannot serve (the root schema calls it)."""
 
+    def carries_messages(self, cfg: SensorConfig) -> bool:
+        """Whether a link's exchange can carry a few bytes of the sender's state (``sensor.messages``).
+
+        A received packet of a Wi-Fi beacon or a CSI frame is measured, not decoded into the
+        swarm's messages here; only a two-way ranging exchange (UWB) carries them.
+        """
+        return False
+
     def noise_mean_db(self, cfg: SensorConfig, folded_mean_db: float) -> float:
         """The mean loss [dB] :func:`~i2sl.sensors.wireless.invert_range_m` adds back (default: the folded noise's)."""
         return folded_mean_db

@@ -5,6 +5,9 @@ The reading carries it in the RSS channel as the RSS the profile's log-distance 
 d_hat, P_0 - 10 n log10(max(d_hat, floor)), which :func:`~i2sl.sensors.wireless.invert_range_m`
 inverts exactly: the reading layout and every consumer stay as they are.
 
+Range only (``sensor.uwb.angles=false``, DW1000 two-way ranging as on the Crazyflie's Loco deck):
+both angle channels read 0, and a received exchange is valid in every direction.
+
 Angles: each PDoA board has a horizontal and a vertical antenna pair at lambda/2. A pair whose
 axis is perpendicular to the boresight measures the phase difference
 phi = 2 pi (d/lambda) u . axis = pi u . axis (plus N(0, pi sigma) so that sigma is the angle
@@ -55,6 +58,9 @@ def uwb_readings(cfg: SensorConfig, radio: RadioModel, rel: list[np.ndarray], re
         hit = rng.random(shape) < u.range_outlier_rate
         d_hat = d_hat + np.where(hit, rng.uniform(u.range_outlier_min_m, u.range_outlier_max_m, shape), 0.0)
     rss = radio.p0_dbm - 10.0 * radio.n_los * np.log10(np.maximum(d_hat, radio.floor_m))
+    if not u.angles:  # range only (two-way ranging without PDoA boards): no angle, no field of view
+        zero = np.zeros(shape)
+        return pack(cfg, rss, zero, zero, received & (rss >= cfg.sensitivity_dbm))
     az = np.arctan2(y, x)
     el = np.arcsin(np.clip(z / np.maximum(dist, 1e-9), -1.0, 1.0))
     bores = np.radians(np.asarray(u.boresights_deg, dtype=float))  # (B,)
@@ -92,6 +98,10 @@ class UwbRadio(Radio):
     def check_swarm(self, cfg: SensorConfig, followers: int) -> None:
         """Refuse a TDMA schedule that ranges a pair less often than ``sensor.uwb.max_age_s``."""
         cfg.uwb.check_swarm(followers)
+
+    def carries_messages(self, cfg: SensorConfig) -> bool:
+        """A two-way ranging exchange carries a payload (Li et al. send velocity, yaw rate and height on it)."""
+        return True
 
 
 UWB = UwbRadio()

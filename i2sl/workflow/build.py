@@ -18,7 +18,7 @@ def world_from_config(cfg: I2SLConfig) -> World:
         pos = first_state(cfg)
         check_custom_expert(cfg.flocking, pos, np.zeros_like(pos))
     return World.build(sim=cfg.sim, swarm=cfg.swarm, flocking=cfg.flocking, sensor=cfg.sensor, leader=cfg.leader.scaled(),
-                       physics=physics_factory(cfg.sim), faults=cfg.faults)
+                       physics=physics_factory(cfg.sim), faults=cfg.faults, own_state=cfg.own_state)
 
 
 def make_controller(cfg: I2SLConfig, world: World, name: str | None = None,

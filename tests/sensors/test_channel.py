@@ -168,7 +168,7 @@ def test_world_threads_the_state_and_refuses_the_cut_off():
     world = World.build(sim=SimConfig(), swarm=SwarmConfig(followers=9), flocking=FlockingConfig(),
                         sensor=cfg, leader=LeaderConfig())
     r, st = world.sense_step(pos, None, np.random.default_rng(0))
-    assert r.shape == (2, 9, 10, 4) and st is not None and st.shadow_db.shape == (2, 10, 10)
+    assert r.shape == (2, 9, 10, 4) and st is not None and st.radio.shadow_db.shape == (2, 10, 10)
     cut = World.build(sim=SimConfig(), swarm=SwarmConfig(followers=9), flocking=FlockingConfig(max_neighbours=3),
                       sensor=cfg, leader=LeaderConfig())
     with pytest.raises(UserError, match="flocking.max_neighbours=0"):

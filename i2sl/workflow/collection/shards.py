@@ -159,7 +159,8 @@ def collect_shard(cfg: I2SLConfig, shard: int, staging: Path, key: str, *, tools
             s = chunk.samples
             counts[:] += np.bincount(s["executed_by"], minlength=4)[:4]
             if width > f:  # a smaller swarm of a mixed collection: the missing neighbours are lost readings
-                s = dict(s, neighbor_obs=pad_neighbours(s["neighbor_obs"], width - 1, cfg.sensor.sensitivity_dbm))
+                s = dict(s, neighbor_obs=pad_neighbours(s["neighbor_obs"], width - 1, cfg.sensor.sensitivity_dbm,
+                                                           s["leader_obs"].shape[-1]))
             fl = chunk.flight
             flight = flight_batch(iteration=it, episode=fl["episode"], step=fl["step"], t=fl["t"], agent=fl["agent"],
                                   pos=fl["pos"], vel=fl["vel"], cmd=fl["cmd"], controller=controller)
@@ -196,16 +197,16 @@ def collect_shard(cfg: I2SLConfig, shard: int, staging: Path, key: str, *, tools
     return out.done
 
 
-def pad_neighbours(obs: np.ndarray, k: int, floor_dbm: float) -> np.ndarray:
-    """(R, k*4) readings: ``obs`` (R, K*4), K <= k, followed by k - K lost readings [floor_dbm, 0, 0, 0].
+def pad_neighbours(obs: np.ndarray, k: int, floor_dbm: float, channels: int = 4) -> np.ndarray:
+    """(R, k*C) readings: ``obs`` (R, K*C), K <= k, followed by k - K lost readings [floor_dbm, 0, ...].
 
     A lost reading (valid = 0) is what the set model masks out of its pooling, so a padded row
     means exactly the K received neighbours of its own swarm.
     """
-    rows = obs.shape[0]
-    pad = np.zeros((rows, k - obs.shape[1] // 4, 4), dtype=obs.dtype)
+    rows, c = obs.shape[0], channels
+    pad = np.zeros((rows, k - obs.shape[1] // c, c), dtype=obs.dtype)
     pad[..., 0] = floor_dbm
-    return np.concatenate([obs.reshape(rows, -1, 4), pad], axis=1).reshape(rows, k * 4)
+    return np.concatenate([obs.reshape(rows, -1, c), pad], axis=1).reshape(rows, k * c)
 
 
 _WATCHED: list[int] = []  # the parent pid a worker process already watches

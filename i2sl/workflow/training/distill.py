@@ -59,7 +59,7 @@ def _fly_round(cfg: I2SLConfig, world, expert, student, round_: int):  # noqa: A
     order = sort_rows(it_col, cols["episode"], cols["agent"], cols["step"])
     data = TrainingData(iteration=it_col[order], episode=cols["episode"][order], agent=cols["agent"][order],
                         step=cols["step"][order], leader=cols["leader_obs"][order],
-                        neighbours=cols["neighbor_obs"][order].reshape(-1, f - 1, 4),
+                        neighbours=cols["neighbor_obs"][order].reshape(-1, f - 1, cols["leader_obs"].shape[-1]),
                         label_migration=cols["label_migration"][order].astype(np.float32),
                         label_reynolds=cols["label_reynolds"][order].astype(np.float32))
     steps = np.bincount(cols["episode"] - cols["episode"].min()) // f  # (episodes,) steps flown
@@ -98,7 +98,7 @@ def run_distill(cfg: I2SLConfig, config: dict, on_round: Callable[[int], None] |
     if teacher_cfg.name == "paper" and followers != cfg.swarm.followers:
         raise UserError(f"swarm.followers={cfg.swarm.followers}: the teacher is a model=paper network for {followers}")
     layout = FeatureLayout(encoding=cfg.model.angle_encoding, history=cfg.model.history, followers=followers,
-                           floor_dbm=cfg.sensor.sensitivity_dbm)
+                           floor_dbm=cfg.sensor.sensitivity_dbm, messages=teacher.layout.messages)
     trainer = dataclasses.replace(cfg.trainer, max_epochs=cfg.distill.epochs)
     by_teacher = cfg.distill.teacher == "model"
     train = relabel(data, *teacher_labels(teacher, data)) if by_teacher else data

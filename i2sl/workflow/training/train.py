@@ -11,7 +11,7 @@ import pyarrow as pa
 
 from i2sl.config.schema import I2SLConfig
 from i2sl.data.reading import open_version
-from i2sl.data.schema import LABEL_REYNOLDS_SUM, SAMPLES, followers_of
+from i2sl.data.schema import LABEL_REYNOLDS_SUM, SAMPLES, channels_of, followers_of
 from i2sl.errors import UserError
 from i2sl.workflow.collection.lineage import AGGREGATED, require_version
 
@@ -38,6 +38,7 @@ def load_training_data(path: Path, split: bool = False):  # noqa: ANN201 - retur
                         "collected before schema 1.2 lack; re-collect, or train with model.pooling=mean")
     table = ds.read_table(SAMPLES, columns=columns)
     followers = followers_of(ds.schema(SAMPLES))
+    c = channels_of(ds.schema(SAMPLES))
     if table.num_rows == 0:
         raise UserError(f"{path}: the samples table is empty")
     cols = {c: table.column(c) for c in columns}
@@ -47,8 +48,8 @@ def load_training_data(path: Path, split: bool = False):  # noqa: ANN201 - retur
     data = TrainingData(
         iteration=key["iteration"][order], episode=key["episode"][order], agent=key["agent"][order],
         step=key["step"][order],
-        leader=_fixed(cols["leader_obs"], 4)[order],
-        neighbours=_fixed(cols["neighbor_obs"], 4 * k)[order].reshape(-1, k, 4),
+        leader=_fixed(cols["leader_obs"], c)[order],
+        neighbours=_fixed(cols["neighbor_obs"], c * k)[order].reshape(-1, k, c),
         label_migration=_fixed(cols["label_migration"], 3)[order],
         label_reynolds=_fixed(cols["label_reynolds"], 3)[order],
         label_reynolds_sum=_fixed(cols[LABEL_REYNOLDS_SUM], 3)[order] if split else None,
@@ -67,7 +68,7 @@ def run_train(cfg: I2SLConfig, config: dict, on_batch: Callable[[int, int, int],
     path = require_version(cfg.paths.datasets, cfg.collect.dataset, AGGREGATED, it)
     data, followers = load_training_data(path, split=cfg.model.pooling == "split")
     layout = FeatureLayout(encoding=cfg.model.angle_encoding, history=cfg.model.history, followers=followers,
-                           floor_dbm=cfg.sensor.sensitivity_dbm)
+                           floor_dbm=cfg.sensor.sensitivity_dbm, messages=data.leader.shape[-1] > 4)
     init = None
     prev = model_path(cfg.paths.models, it - 1)
     if it >= 2 and cfg.iteration.init_from == "previous" and prev.is_file():
