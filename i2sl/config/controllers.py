@@ -49,7 +49,39 @@ def _oracle(cfg: I2SLConfig, world: World, iteration: int) -> Controller:
 def _inverted(cfg: I2SLConfig, world: World, iteration: int) -> Controller:
     from i2sl.control.inverted import InvertedController
 
+    if cfg.sensor.family == "uwb" and not cfg.sensor.uwb.angles:
+        raise UserError(f"controller=inverted turns angles and a range into a position: sensor={cfg.sensor.profile} "
+                        "ranges only (sensor.uwb.angles=false); fly controller=ekf or learned")
     return InvertedController(cfg.flocking, world.radio, history=cfg.model.history, dt_s=cfg.sim.control_dt)
+
+
+def _ekf(cfg: I2SLConfig, world: World, iteration: int) -> Controller:
+    from i2sl.control.ekf import EkfController, ekf_params
+
+    if not cfg.sensor.messages:
+        raise UserError(f"controller=ekf needs each neighbour's message and its own state: sensor={cfg.sensor.profile} "
+                        "has sensor.messages=false (fly sensor=uwb_twr)")
+    if cfg.sensor.family != "uwb":
+        raise UserError(f"controller=ekf fuses two-way ranges: sensor.family={cfg.sensor.family} is not a ranging radio")
+    u = cfg.sensor.uwb
+    return EkfController(cfg.flocking, world.radio, ekf_params(u.range_sigma_m, u.range_bias_m, u.range_bias_per_m),
+                         history=cfg.model.history, dt_s=cfg.sim.control_dt)
+
+
+def for_radio(names: list[str], sensor: object) -> list[str]:
+    """The controllers of a comparison (``evaluate.controllers``) that this radio can fly.
+
+    Under a range-only radio (``sensor.uwb.angles=false``) the inverted baseline has no angle to
+    invert and is left out; with ``sensor.messages`` Li et al.'s EKF (``ekf``) joins, after the
+    oracle, so the learned controller is compared with the method the radio was built for.
+    """
+    out = list(names)
+    if getattr(sensor, "family", "") == "uwb" and not sensor.uwb.angles:  # type: ignore[attr-defined]
+        out = [n for n in out if n != "inverted"]
+    if getattr(sensor, "messages", False) and "ekf" not in out:
+        at = out.index("oracle") + 1 if "oracle" in out else len(out)
+        out.insert(at, "ekf")
+    return out
 
 
 def load_learned(cfg: I2SLConfig, iteration: int, followers: int) -> ReadingsController:
@@ -132,6 +164,7 @@ CONTROLLERS: Registry[BuildController] = Registry("controller", "a builder (conf
     "oracle": _oracle,  # the flocking expert on true states (flocking.expert)
     "learned": _learned,  # the trained network, models/iter<i>/model.safetensors (torch)
     "inverted": _inverted,  # the sensor-inverted expert (the paper's baseline)
+    "ekf": _ekf,  # Li et al.'s range-based relative EKF feeding the expert (sensor.messages)
     "il4mrc": _il4mrc,  # IL4MRC, models/iter<i>/il4mrc.npz
     "exported": _exported,  # the numpy runner of models/iter<i>/controller.npz (i2sl export)
     "distilled": _distilled,  # the numpy runner of models/iter<i>/controller_small.npz (i2sl distill)

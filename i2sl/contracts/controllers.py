@@ -52,5 +52,9 @@ class ReadingsController(ABC):
     def command(self, window: ReadingWindow) -> np.ndarray:
         """(E, F, 3) follower velocity setpoints [m/s] from the reading window."""
 
+    def observe(self, window: ReadingWindow) -> None:  # noqa: B027 - optional hook
+        """Called instead of :meth:`command` at the steps where the followers hover (the leader's head
+        start), so a controller with an estimator keeps it running; the default does nothing."""
+
     def reset(self, worlds: int) -> None:  # noqa: B027 - optional hook
         """Called when a new batch of worlds starts."""

@@ -42,6 +42,8 @@ def controller_policy(controller: TruthController | ReadingsController) -> Follo
         return cmd, np.full(cmd.shape[:2], code, dtype=np.int8), lab
 
     policy.reads_readings = code == LEARNER  # type: ignore[attr-defined]
+    if isinstance(controller, ReadingsController):
+        policy.observe = controller.observe  # type: ignore[attr-defined]
     return policy
 
 
@@ -177,6 +179,9 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
             cmd[:, 1:] = fol
         else:  # the leader's head start: followers hover and gather readings
             who = np.full((e, n - 1), HOLD, dtype=np.int8)
+            observe = getattr(policy, "observe", None)
+            if observe is not None:  # an estimator keeps running while its follower hovers
+                observe(window)
         if failed is not None and failed.any():  # the failed follower hovers, whatever its controller says
             cmd[:, 1:][failed] = 0.0
             who = np.where(failed, HOLD, who).astype(np.int8)

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from i2sl.config.controllers import for_radio
 from i2sl.config.schema import I2SLConfig
 from i2sl.rollout.config import ExperimentConfig, LeaderConfig
 from i2sl.rollout.experiment import fly_experiment, fly_experiment_stacked
@@ -247,6 +248,9 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
             ``out``, and returns their rows in order (cluster jobs; the transfer cells fly here).
     """
     it = cfg.iteration.index
+    flown = for_radio(list(cfg.evaluate.controllers), cfg.sensor)  # inverted needs angles; ekf needs messages
+    if flown != list(cfg.evaluate.controllers):
+        cfg = dataclasses.replace(cfg, evaluate=dataclasses.replace(cfg.evaluate, controllers=flown))
     note = trained_radio(cfg, list(cfg.evaluate.controllers))  # another radio than the model's: a line, recorded
     for exp in cfg.evaluate.experiments:  # a fault after a cell's flight ends fails before any flight
         c = cell_config(cfg, exp, cfg.evaluate.spawns[0])
