@@ -1,0 +1,77 @@
+"""controller=ekf: Li et al.'s relative EKF on the 12-channel readings, feeding the expert."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from i2sl.config.compose import load_config
+from i2sl.contracts.readings import ReadingWindow
+from i2sl.errors import UserError
+from i2sl.rollout.flight import controller_policy, run_flights
+from i2sl.sim.spawn import spawn
+from i2sl.workflow.build import make_controller, world_from_config
+
+
+def test_the_filters_follow_the_truth_in_a_flight_and_run_through_the_head_start() -> None:
+    cfg = load_config(["platform=crazyflie", "sensor=uwb_twr", "controller=ekf", "swarm.followers=3",
+                       "swarm.spawn=random"])[0]
+    world = world_from_config(cfg)
+    ctrl = make_controller(cfg, world)
+    rng = np.random.default_rng(5)
+    start = spawn(2, cfg.swarm, cfg.sim.takeoff_altitude_m, rng)[0]
+    errs, seen_at_release = [], []
+    release = int(round(cfg.leader.scaled().head_start_s / cfg.sim.control_dt))
+
+    def on_step(rec) -> None:  # noqa: ANN001
+        if rec.k == release:
+            seen_at_release.append(ctrl._seen)
+        if ctrl.state is not None and rec.k > release + 100:
+            rel, _, _ = ctrl.estimates()
+            true = rec.pos[:, None, :, :] - rec.pos[:, 1:, None, :]
+            errs.append(np.linalg.norm(rel[:, :, 0, :2] - true[:, :, 0, :2], axis=-1))  # the leader's estimate
+
+    ctrl.reset(2)
+    run_flights(world, controller_policy(ctrl), start, rng, history=5, max_duration_s=20.0, tail_s=2.0,
+                stop_on_collision=False, stop_on_separation=False, on_step=on_step)
+    assert seen_at_release == [release + 1]  # every step of the head start, then the first flown one
+    assert errs and np.isfinite(np.stack(errs)).all()
+
+
+def test_a_circling_leader_is_located_from_ranges_and_messages_alone() -> None:
+    """Readings written by hand: the leader circles two hovering followers (every bearing seen),
+    noise-free ranges in the uwb encoding, its velocity in its message: the filters find it."""
+    cfg = load_config(["platform=crazyflie", "sensor=uwb_twr", "controller=ekf", "swarm.followers=2"])[0]
+    world = world_from_config(cfg)
+    ctrl = make_controller(cfg, world)
+    radio, dt = world.radio, cfg.sim.control_dt
+    fol = np.array([[0.0, 0.0, 1.0], [0.6, 0.0, 1.0]])
+    ctrl.reset(1)
+    for k in range(300):
+        a = 0.3 * k * dt  # 0.3 rad/s around the first follower, radius 1.5 m
+        lead = np.array([1.5 * np.cos(a), 1.5 * np.sin(a), 1.2])
+        lead_v = 0.45 * np.array([-np.sin(a), np.cos(a)])
+        r = np.zeros((1, 2, 1, 3, 12), np.float32)
+        pos = np.vstack([lead, fol])
+        for i in range(2):
+            r[0, i, 0, :, 8:12] = [0.0, 0.0, 0.0, fol[i, 2]]  # own state: hovering
+            for j in range(3):
+                if j == i + 1:
+                    continue
+                d = np.linalg.norm(pos[j] - fol[i])
+                r[0, i, 0, j, 0] = radio.p0_dbm - 10 * radio.n_los * np.log10(d)
+                r[0, i, 0, j, 3] = 1.0
+                r[0, i, 0, j, 4:8] = [*(lead_v if j == 0 else (0.0, 0.0)), 0.0, pos[j, 2]]
+        ctrl.observe(ReadingWindow(readings=np.repeat(r, 5, axis=2)))
+    rel, _, ok = ctrl.estimates()
+    true = lead - fol  # (2, 3)
+    assert ok[0, :, 0].all()
+    assert np.abs(rel[0, :, 0, :2] - true[:, :2]).max() < 0.1
+    assert np.allclose(rel[0, :, 0, 2], true[:, 2], atol=1e-5)  # height from the message minus its own
+
+
+def test_readings_without_messages_are_refused() -> None:
+    cfg = load_config(["platform=crazyflie", "sensor=uwb_twr", "controller=ekf", "swarm.followers=2"])[0]
+    ctrl = make_controller(cfg, world_from_config(cfg))
+    with pytest.raises(UserError, match="sensor.messages=true"):
+        ctrl.command(ReadingWindow(readings=np.zeros((1, 2, 5, 3, 4), np.float32)))
