@@ -19,7 +19,7 @@ STUDY_ABLATIONS ?= h1 mean repel1 f2_off f1_off
 CHAIN_MAKE  = $(MAKE) --no-print-directory -f workflows/iterations.mk I2SL=$(I2SL) ITERATIONS=$(ITERATIONS) -j2
 BC         := beta=constant beta.value=1
 # radio -> Hydra overrides; ablation -> overrides of its chain (f1_off, f2_off fly the default chain's model)
-radio_ovr    = $(if $(filter paper,$(1)),,sensor=$(1))
+radio_ovr    = $(if $(filter paper,$(1)),,$(if $(filter uwb_twr,$(1)),platform=crazyflie )sensor=$(1))  # the range-only radio flies the Crazyflie
 dagger_run   = $(if $(filter paper,$(1)),$(CHAIN_RUN),$(STUDY)/dagger-$(1))
 abl_ovr_h1     := model.history=1
 abl_ovr_mean   := model.pooling=mean

@@ -21,6 +21,7 @@ import dataclasses
 
 import numpy as np
 
+from i2sl.config.controllers import for_radio
 from i2sl.config.schema import I2SLConfig
 from i2sl.contracts.controllers import ReadingsController
 from i2sl.contracts.readings import ReadingWindow
@@ -55,6 +56,11 @@ class HeadProbe(ReadingsController):
         if self.inverted is not None:
             self.inverted.reset(worlds)
 
+    def observe(self, window: ReadingWindow) -> None:
+        """The head start: a baseline with an estimator (controller=ekf) keeps it running."""
+        if self.inverted is not None:
+            self.inverted.observe(window)
+
     def command(self, window: ReadingWindow) -> np.ndarray:
         e, f = window.readings.shape[:2]
         mig, rey = self.learned.heads(window)  # (E F, 3) each
@@ -66,6 +72,11 @@ class HeadProbe(ReadingsController):
             self.calls.append((mig.double().numpy().reshape(e, f, 3), rey.double().numpy().reshape(e, f, 3), cmd,
                                imig, irey))
         return cmd
+
+
+def baseline_of(cfg: I2SLConfig) -> str:
+    """The readings-only floor of a radio: the inverted baseline, or Li et al.'s EKF where the radio ranges only."""
+    return "inverted" if "inverted" in for_radio(["inverted"], cfg.sensor) else "ekf"
 
 
 def _stats(delta: np.ndarray) -> dict[str, float]:
@@ -80,7 +91,7 @@ def cell_errors(cfg: I2SLConfig, exp: str, spawn: str, iteration: int) -> dict[s
     ccfg = cell_config(cfg, exp, spawn)
     world = world_from_config(ccfg)
     probe = HeadProbe(make_controller(ccfg, world, "learned", iteration=iteration),
-                      make_controller(ccfg, world, "inverted"))
+                      make_controller(ccfg, world, baseline_of(ccfg)))
     rng = derive_rng(cfg.seed, "evaluate", exp, spawn)  # the evaluation's generator: the same flights
     log = fly_experiment(world, probe, ccfg.experiment, rng, cfg.seed)
     calls = len(probe.calls)
@@ -106,7 +117,7 @@ def imitation_errors(cfg: I2SLConfig, iteration: int, flights: int) -> dict:
             for k, v in cell_errors(cfg, exp, spawn, iteration).items():
                 deltas.setdefault(k, []).append(v)
     out: dict = {"iteration": iteration, "flights_per_cell": flights, "cells": len(cfg.evaluate.experiments)
-                 * len(cfg.evaluate.spawns)}
+                 * len(cfg.evaluate.spawns), "baseline": baseline_of(cfg)}  # the "inverted_*" keys hold its errors
     for k, parts in deltas.items():
         d = np.concatenate(parts)
         out["states"] = int(len(d))
