@@ -24,7 +24,8 @@ def fly(overrides: list[str]) -> dict:
     ctrl = make_controller(cfg, world)
     rng = np.random.default_rng(SEED)
     start = spawn(WORLDS, cfg.swarm, cfg.sim.takeoff_altitude_m, rng)[0]
-    release = int(round(cfg.leader.scaled().head_start_s / cfg.sim.control_dt))
+    lead = cfg.leader.scaled()
+    release = int(round((lead.warmup_s + lead.head_start_s) / cfg.sim.control_dt))
     rows: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
 
     def on_step(rec) -> None:  # noqa: ANN001

@@ -104,6 +104,9 @@ class BatchedSwarmEnv:
             raise UserError(f"sensor.k_strongest={w.sensor.k_strongest}: under flocking.max_neighbours="
                             f"{w.flocking.max_neighbours} a follower observes its k strongest neighbours; "
                             "set sensor.k_strongest >= 1 (e.g. 8), or set flocking.max_neighbours=0")
+        if w.leader.warmup_s > 0:
+            raise UserError(f"leader.warmup_s={w.leader.warmup_s:g}: the environment has no warm-up phase; "
+                            "set leader.warmup_s=0 (i2sl evaluate and collect fly it)")
         self.worlds = int(worlds)
         self.followers = cfg.swarm.followers
         self.history = cfg.model.history

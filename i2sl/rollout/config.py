@@ -16,6 +16,13 @@ class LeaderConfig:
     pilot: str = "zigzag"  # the leader path, a name in i2sl.rollout.paths.LEADER_PATHS: "random", "zigzag", "square", "staircase", "waypoints"
     speed_ms: float = 1.0  # leader speed [m/s] (paper: 1.0 in zigzag/square, 0.7 while collecting)
     head_start_s: float = 5.0  # the leader moves this long before the followers [s] (paper §3.4)
+    # Li et al.'s excitation before any formation (relative_control.c: 20 s of random flight): for
+    # warmup_s after take-off every agent, the leader included, flies a random horizontal velocity of
+    # at most warmup_speed_ms for warmup_period_s, then its reverse, and so on; then the head start
+    # (0: no warm-up, every flight as before). Range-only estimators need relative motion to see a bearing.
+    warmup_s: float = 0.0
+    warmup_speed_ms: float = 0.1  # [m/s], not scaled by `scale` (set it for the platform)
+    warmup_period_s: float = 1.0  # [s] each velocity, then its reverse
     head_start_direction: list[float] = field(default_factory=lambda: [0.0, -1.0, 0.0])  # zigzag/square head start; -y: away from the line spawn (docs/departures.md)
     leg_m: float = 6.0  # zigzag/square leg length [m] (original: about 6 m)
     repeats: int = 3  # how often the zigzag (3) or square (2) pattern is flown
@@ -46,6 +53,9 @@ class LeaderConfig:
         check(self.scale > 0, "leader.scale", self.scale, "must be > 0")
         check(self.speed_ms > 0, "leader.speed_ms", self.speed_ms, "must be > 0")
         check(self.head_start_s >= 0, "leader.head_start_s", self.head_start_s, "must be >= 0")
+        check(self.warmup_s >= 0, "leader.warmup_s", self.warmup_s, "must be >= 0 (0: no warm-up)")
+        check(self.warmup_speed_ms >= 0, "leader.warmup_speed_ms", self.warmup_speed_ms, "must be >= 0")
+        check(self.warmup_period_s > 0, "leader.warmup_period_s", self.warmup_period_s, "must be > 0")
         check(len(self.head_start_direction) == 3 and any(v != 0 for v in self.head_start_direction),
               "leader.head_start_direction", self.head_start_direction, "must be a non-zero 3-vector")
         check(self.leg_m > 0, "leader.leg_m", self.leg_m, "must be > 0")

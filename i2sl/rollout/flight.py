@@ -64,6 +64,20 @@ def silence(readings: np.ndarray, failed: np.ndarray, floor_dbm: float) -> np.nd
     return lose(readings, np.broadcast_to(gone[:, None, :], readings.shape[:3]), floor_dbm)
 
 
+def warmup_velocity(prev: np.ndarray | None, k: int, period_s: float, dt: float, speed_ms: float, worlds: int,
+                    agents: int, rng: np.random.Generator) -> np.ndarray:
+    """(E, N, 3) Li et al.'s excitation at warm-up step k: a new random horizontal velocity, uniform in
+    the disc of radius ``speed_ms``, at the start of every other period, its reverse in between."""
+    per = max(1, int(round(period_s / dt)))
+    if prev is not None and k % per:
+        return prev
+    if prev is not None and (k // per) % 2:
+        return -prev
+    ang = rng.uniform(0.0, 2 * np.pi, (worlds, agents))
+    rad = speed_ms * np.sqrt(rng.random((worlds, agents)))
+    return np.stack([rad * np.cos(ang), rad * np.sin(ang), np.zeros_like(ang)], axis=-1)
+
+
 @dataclass(frozen=True, slots=True)
 class StepRecord:
     """What one control step of E worlds produced (handed to the sink, then dropped).
@@ -152,8 +166,10 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
                        gap_m=world.swarm.path_clearance_m)
     buffer = world.receiver(history)  # every reading, or the leader and the k strongest (sensor.k_strongest)
     dt = world.sim.control_dt
-    release_k = int(round(world.leader.head_start_s / dt))
-    max_k = int(round(max_duration_s / dt))
+    warm_k = int(round(world.leader.warmup_s / dt))  # Li et al.'s excitation first (0: none)
+    release_k = warm_k + int(round(world.leader.head_start_s / dt))
+    max_k = int(round(max_duration_s / dt)) + warm_k
+    excite = None  # (E, N, 3) the warm-up velocity of this period
     alive = np.ones(e, dtype=bool)
     steps = np.zeros(e, dtype=np.int64)
     reason = np.full(e, "time", dtype=object)
@@ -168,16 +184,20 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
         if failed is not None and not fault.radio_on and failed.any():
             readings = silence(readings, failed, world.sensor.sensitivity_dbm)
         window = buffer.push(readings, world.link_ids(state.pos) if world.sensor.k_strongest else None)
-        pilot, lead_cmd = pilot_command(pilot, state.pos[:, 0, :])
         cmd = np.zeros((e, n, 3))
-        cmd[:, 0] = lead_cmd
+        if k < warm_k:  # every agent flies the excitation; the pilot has not started
+            excite = warmup_velocity(excite, k, world.leader.warmup_period_s, dt, world.leader.warmup_speed_ms, e, n, rng)
+            cmd[:] = excite
+        else:
+            pilot, lead_cmd = pilot_command(pilot, state.pos[:, 0, :])
+            cmd[:, 0] = lead_cmd
         labels = None
         if k >= release_k:
             decision = policy(TruthView(pos=state.pos, vel=state.vel), window, rng)
             fol, who = decision[0], decision[1]
             labels = decision[2] if len(decision) > 2 else None
             cmd[:, 1:] = fol
-        else:  # the leader's head start: followers hover and gather readings
+        else:  # the warm-up and the leader's head start: followers do not decide, they gather readings
             who = np.full((e, n - 1), HOLD, dtype=np.int8)
             observe = getattr(policy, "observe", None)
             if observe is not None:  # an estimator keeps running while its follower hovers

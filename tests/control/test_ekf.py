@@ -75,3 +75,31 @@ def test_readings_without_messages_are_refused() -> None:
     ctrl = make_controller(cfg, world_from_config(cfg))
     with pytest.raises(UserError, match="sensor.messages=true"):
         ctrl.command(ReadingWindow(readings=np.zeros((1, 2, 5, 3, 4), np.float32)))
+
+
+def test_the_warm_up_flies_each_velocity_then_its_reverse_and_the_filters_see_it() -> None:
+    from i2sl.rollout.flight import warmup_velocity
+
+    rng = np.random.default_rng(0)
+    v, seq = None, []
+    for k in range(40):
+        v = warmup_velocity(v, k, 1.0, 0.1, 0.1, 2, 3, rng)
+        seq.append(v)
+    seq = np.stack(seq)  # (K, E, N, 3)
+    assert np.array_equal(seq[10], -seq[0]) and np.array_equal(seq[9], seq[0]) and not np.array_equal(seq[20], -seq[10])
+    assert np.abs(seq.sum(axis=0)).max() < 1e-12  # each velocity, then its reverse: the warm-up returns home
+    assert (np.linalg.norm(seq, axis=-1) <= 0.1 + 1e-12).all() and not seq[..., 2].any()
+
+    cfg = load_config(["platform=crazyflie", "sensor=uwb_twr", "controller=ekf", "swarm.followers=2",
+                       "leader.warmup_s=3"])[0]
+    world = world_from_config(cfg)
+    ctrl = make_controller(cfg, world)
+    rng = np.random.default_rng(1)
+    start = spawn(1, cfg.swarm, cfg.sim.takeoff_altitude_m, rng)[0]
+    seen = []
+    ctrl.reset(1)
+    run_flights(world, controller_policy(ctrl), start, rng, history=5, max_duration_s=6.0, tail_s=1.0,
+                stop_on_collision=False, stop_on_separation=False, on_step=lambda rec: seen.append(ctrl._seen))
+    release = int(round((3.0 + cfg.leader.scaled().head_start_s) / cfg.sim.control_dt))
+    assert seen[release - 1] == release  # warm-up and head start observed, no command asked yet
+    assert len(seen) == int(round((6.0 + 3.0) / cfg.sim.control_dt))  # the warm-up adds to the flight's time

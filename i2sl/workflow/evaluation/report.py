@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from i2sl.artefacts.layout import train_summary_path
+from i2sl.config.controllers import for_radio
 from i2sl.config.schema import I2SLConfig
 from i2sl.errors import UserError
 from i2sl.rollout.experiment import fly_experiment
@@ -50,6 +51,7 @@ def iteration_table(cfg: I2SLConfig, evals: list[pd.DataFrame]) -> pd.DataFrame:
     last = evals[-1]
     for name, label in (("oracle", f"oracle ({cfg.flocking.expert}, true positions)"),
                         ("inverted", f"sensor-inverted {cfg.flocking.expert}"),
+                        ("ekf", f"Li et al.'s EKF + {cfg.flocking.expert}"),
                         ("il4mrc", "IL4MRC (kNN, 7 actions)")):
         if (last.controller == name).any():
             rows.append(pooled(last[last.controller == name], label))
@@ -105,8 +107,10 @@ def run_report(cfg: I2SLConfig, out: Path) -> dict:
     zcfg = dataclasses.replace(cell_config(cfg, "zigzag", "line"),
                                experiment=dataclasses.replace(cell_config(cfg, "zigzag", "line").experiment, flights=1))
     world = world_from_config(zcfg)
-    for label, name, it in [(f"iteration {i}", "learned", i) for i in range(1, n + 1)] + [
-            ("oracle", "oracle", n), ("sensor-inverted", "inverted", n)]:
+    baselines = [("sensor-inverted", "inverted"), ("Li et al.'s EKF", "ekf")]  # the ones this radio flies
+    flown = for_radio(["inverted"], cfg.sensor)  # inverted needs angles; ekf joins where there are messages
+    for label, name, it in [(f"iteration {i}", "learned", i) for i in range(1, n + 1)] + [("oracle", "oracle", n)] + [
+            (lab, b, n) for lab, b in baselines if b in flown]:
         ctrl = make_controller(zcfg, world, name, iteration=it)
         log = fly_experiment(world, ctrl, zcfg.experiment, derive_rng(cfg.seed, "report"), cfg.seed)
         panels.append((label, log, 0))
