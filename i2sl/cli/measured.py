@@ -27,11 +27,14 @@ def import_miluv(src: Annotated[Path, typer.Argument(help="a MILUV experiment di
                  leader: Annotated[str, typer.Option("--leader", help="the robot that leads")] = "ifo001",
                  ends: Annotated[str, typer.Option("--ends", help="who reads a range: both | initiator")] = "both",
                  hold_s: Annotated[float, typer.Option("--hold-s", help="hold a reading up to this long [s]")] = 0.0,
+                 messages: Annotated[bool, typer.Option(
+                     "--messages", help="add the message and own-state columns: truth + own_state.* noise, flagged")] = False,
                  overrides: Overrides = None, show_cfg: ShowCfg = False) -> None:
     """One MILUV experiment as a readings log (angles from truth, flagged), its truth track and ranges."""
     from i2sl.workflow.measured.jobs import import_job
 
-    run_job(import_job("miluv", src, out, leader=leader, ends=ends, hold_s=hold_s), overrides, show_cfg=show_cfg)
+    run_job(import_job("miluv", src, out, leader=leader, ends=ends, hold_s=hold_s, messages=messages), overrides,
+            show_cfg=show_cfg)
 
 
 def radio_fit(log: Log, kind: Annotated[str, typer.Option("--kind", help="inter (robot-robot) | anchor")] = "inter",

@@ -7,6 +7,12 @@ leader, or another follower's id) with ``rss_dbm``, ``azimuth_rad``, ``elevation
 steps, and a follower's reading of a source that has no row at a step counts as lost. Rows are
 sorted by ``t_s``; rows are counted from 1 in messages, the CSV header not counted.
 
+Optional, all 8 or none: the state columns of a 12-channel reading (``sensor.messages``,
+:data:`i2sl.contracts.readings.STATE_CHANNELS`): the source's message (``msg_*``, on the same
+exchange as the range) and the follower's own estimate (``own_*``, equal in every row of one
+follower at one step). A log with them reads as 12-channel readings, one without as 4; such a log
+then has a row for every follower at every step (a lost reading keeps the own state).
+
 :func:`log_table` writes a simulated flight's readings in this format (``i2sl readings``);
 :func:`read_log` reads and checks one (``i2sl replay``), naming the first offending row of a
 bad log.
@@ -23,7 +29,16 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 
-from i2sl.contracts.readings import AZ, EL, RSS, VALID
+from i2sl.contracts.readings import (
+    AZ,
+    EL,
+    OWN,
+    RSS,
+    STATE_CHANNELS,
+    VALID,
+    channel_count,
+    lost_reading,
+)
 from i2sl.data import schema as S
 from i2sl.errors import UserError
 
@@ -44,12 +59,15 @@ def log_table(t_s: np.ndarray, readings: np.ndarray) -> pa.Table:
 
     Args:
         t_s: (T,) control times [s], increasing.
-        readings: (T, F, N, 4) agent-indexed readings (agent 0 the leader, a follower's own entry
-            is skipped); lost readings are written as they are, with ``valid`` 0.
+        readings: (T, F, N, C) agent-indexed readings (agent 0 the leader, a follower's own entry
+            is skipped); lost readings are written as they are, with ``valid`` 0. C = 4, or 12
+            (``sensor.messages``): then the 8 state columns are written too.
     """
     t_s = np.asarray(t_s, dtype=np.float64)
     r = np.asarray(readings)
-    steps, f, n, _ = r.shape
+    steps, f, n, c = r.shape
+    if c not in S.READING_WIDTHS:
+        raise ValueError(f"readings of {c} channels: a log holds {S.READING_WIDTHS[0]} or {S.READING_WIDTHS[1]}")
     if n != f + 1:
         raise ValueError(f"readings of {f} followers over {n} agents: the log needs the agent-indexed layout (N = F + 1)")
     follower = np.repeat(np.arange(1, f + 1), n - 1)  # (F (N-1),) per step
@@ -63,8 +81,9 @@ def log_table(t_s: np.ndarray, readings: np.ndarray) -> pa.Table:
         pa.array(np.tile(names[source], steps), pa.string()),
         *(pa.array(np.ascontiguousarray(picked[..., c], dtype=np.float32).reshape(rows)) for c in (RSS, AZ, EL)),
         pa.array((picked[..., VALID] > 0.5).astype(np.int8).reshape(rows)),
+        *(pa.array(np.ascontiguousarray(picked[..., k], dtype=np.float32).reshape(rows)) for k in range(4, c)),
     ]
-    return pa.Table.from_arrays(columns, schema=S.readings_schema())
+    return pa.Table.from_arrays(columns, schema=S.readings_schema(messages=c > 4))
 
 
 def write_log(path: str | Path, table: pa.Table) -> Path:
@@ -96,7 +115,8 @@ class ReadingsLog:
     Attributes:
         path: the file it was read from.
         t_s: (T,) the distinct control times [s], increasing.
-        values: (T, F, F + 1, 4) float32 agent-indexed readings (where ``present``).
+        values: (T, F, F + 1, C) float32 agent-indexed readings (where ``present``); C = 4, or 12
+            when the log has the state columns (then the own state also where not ``present``).
         present: (T, F, F + 1) bool, the log has a row for it.
         step_row: (T,) the first row (from 1) of each step.
         row_follower, row_source: (R,) the follower and the source (agent id, 0 the leader) of every
@@ -121,10 +141,18 @@ class ReadingsLog:
         """T."""
         return len(self.t_s)
 
+    @property
+    def messages(self) -> bool:
+        """The log has the 8 state columns: its readings have 12 channels."""
+        return self.values.shape[-1] == channel_count(True)
+
     def readings(self, floor_dbm: float) -> np.ndarray:
-        """(T, F, F + 1, 4) float32 readings, a reading without a row (and each own entry) lost:
-        RSS ``floor_dbm``, zero angles, valid 0 (i2sl.contracts.readings)."""
-        lost = np.array([floor_dbm, 0.0, 0.0, 0.0], dtype=np.float32)
+        """(T, F, F + 1, C) float32 readings, a reading without a row (and each own entry) lost:
+        RSS ``floor_dbm``, zero angles and messages, valid 0, the own state kept (i2sl.contracts.readings)."""
+        lost = lost_reading(self.values.shape[-1], floor_dbm)
+        if self.messages:  # a lost reading keeps the follower's own state of the step
+            lost = np.broadcast_to(lost, self.values.shape).copy()
+            lost[..., OWN] = self.values[..., OWN]
         return np.where(self.present[..., None], self.values, lost).astype(np.float32)
 
     def check_rate(self, dt_s: float, where: str) -> None:
@@ -162,7 +190,8 @@ def _read_table(path: Path) -> pa.Table:
         if suffix == ".parquet":
             return pq.read_table(path)
         types = {S.T_S: pa.float64(), S.FOLLOWER: pa.float64(), S.SOURCE: pa.string(), S.RSS_DBM: pa.float32(),
-                 S.AZIMUTH_RAD: pa.float32(), S.ELEVATION_RAD: pa.float32(), S.VALID: pa.float64()}
+                 S.AZIMUTH_RAD: pa.float32(), S.ELEVATION_RAD: pa.float32(), S.VALID: pa.float64(),
+                 **{c: pa.float32() for c in S.READINGS_STATE_COLUMNS}}
         return pc.read_csv(path, convert_options=pc.ConvertOptions(column_types=types))
     except (pa.ArrowInvalid, OSError) as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
@@ -201,6 +230,11 @@ def read_log(path: str | Path) -> ReadingsLog:
         raise UserError(f"{path}: no column {', '.join(missing)} (a readings log has {', '.join(S.READINGS_COLUMNS)})")
     if table.num_rows == 0:
         raise UserError(f"{path}: no rows")
+    state = [c for c in S.READINGS_STATE_COLUMNS if c in table.column_names]
+    if state and len(state) < len(S.READINGS_STATE_COLUMNS):
+        lack = [c for c in S.READINGS_STATE_COLUMNS if c not in state]
+        raise UserError(f"{path}: has state columns but no {', '.join(lack)} (the message and own-state columns "
+                        f"come all {len(S.READINGS_STATE_COLUMNS)} or none)")
     t = _numbers(path, table, S.T_S)
     fol = _numbers(path, table, S.FOLLOWER)
     chans = {c: _numbers(path, table, c) for c in (S.RSS_DBM, S.AZIMUTH_RAD, S.ELEVATION_RAD, S.VALID)}
@@ -239,15 +273,41 @@ def read_log(path: str | Path) -> ReadingsLog:
         who = S.LEADER_SOURCE if src[r] == 0 else f"follower {src[r]}"
         raise _fail(path, r, f"repeats row {first + 1}: follower {fol[r]}'s reading of {who} at t_s {t[r]:.6g} s "
                     "(timestamps must not repeat)")
-    values = np.zeros((len(times), f, f + 1, 4), dtype=np.float32)
+    values = np.zeros((len(times), f, f + 1, channel_count(bool(state))), dtype=np.float32)
     present = np.zeros((len(times), f, f + 1), dtype=bool)
     for c, name in ((RSS, S.RSS_DBM), (AZ, S.AZIMUTH_RAD), (EL, S.ELEVATION_RAD), (VALID, S.VALID)):
         values[step, fol - 1, src, c] = chans[name].astype(np.float32)
     present[step, fol - 1, src] = True
     step_row = np.zeros(len(times), dtype=np.int64)
     step_row[step[::-1]] = np.arange(len(t), 0, -1)  # the first row of each step, counted from 1
+    if state:
+        _state_channels(path, table, values, step, fol, src, times)
     return ReadingsLog(path=path, t_s=times, values=values, present=present, step_row=step_row,
                        row_follower=fol, row_source=src)
+
+
+def _state_channels(path: Path, table: pa.Table, values: np.ndarray, step: np.ndarray, fol: np.ndarray,
+                    src: np.ndarray, times: np.ndarray) -> None:
+    """Fill ``values`` (T, F, F + 1, 12) in place with the log's 8 state columns, checked: finite, and
+    one own state per follower and step (equal in its rows, a row for every follower at every step)."""
+    cols = np.stack([_numbers(path, table, c) for c in STATE_CHANNELS], axis=1).astype(np.float32)  # (R, 8)
+    values[step, fol - 1, src, 4:] = cols
+    own_cols = cols[:, OWN.start - 4:]  # (R, 4)
+    seen = np.zeros(values.shape[:2], dtype=bool)  # (T, F)
+    seen[step, fol - 1] = True
+    if not seen.all():
+        k, i = (int(x[0]) for x in np.nonzero(~seen))
+        raise UserError(f"{path}: follower {i + 1} has no row at t_s {times[k]:.6g} s: a log with the state columns "
+                        "has a row for every follower at every step (its own state; a lost reading has valid 0)")
+    first = np.full(values.shape[:2], -1, dtype=np.int64)
+    first[step[::-1], fol[::-1] - 1] = np.arange(len(step))[::-1]  # the first row of each (step, follower)
+    differ = np.flatnonzero((own_cols != own_cols[first[step, fol - 1]]).any(axis=1))
+    if differ.size:
+        r = int(differ[0])
+        raise _fail(path, r, f"follower {fol[r]}'s own state differs from its row {first[step[r], fol[r] - 1] + 1} at "
+                    f"the same t_s {times[step[r]]:.6g} s (the own_* columns are one estimate per follower and step)")
+    own = own_cols[first]  # (T, F, 4)
+    values[..., OWN] = own[:, :, None, :]
 
 
 def _sources(path: Path, table: pa.Table, followers: int, fol: np.ndarray) -> np.ndarray:

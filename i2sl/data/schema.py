@@ -74,11 +74,16 @@ SOURCE = "source"
 LEADER_SOURCE = "leader"  # the source of the leader's readings; a neighbour's is its follower id
 RSS_DBM, AZIMUTH_RAD, ELEVATION_RAD, VALID = CHANNELS
 READINGS_COLUMNS = (T_S, FOLLOWER, SOURCE, RSS_DBM, AZIMUTH_RAD, ELEVATION_RAD, VALID)
+# optional: all 8 or none, the message and own-state channels of a 12-channel reading (sensor.messages)
+READINGS_STATE_COLUMNS = STATE_CHANNELS
 # readings-log metadata an importer adds (i2sl.data.importers)
 META_SOURCE, META_EXPERIMENT, META_ANGLES = "i2sl.source", "i2sl.experiment", "i2sl.angles"
 META_AGENTS, META_ENCODING, META_ENDS = "i2sl.agents", "i2sl.range_encoding", "i2sl.range_ends"
 META_HOLD = "i2sl.hold_s"  # an imported log's readings are held this long [s] (0: none)
 ANGLES_FROM_TRUTH = "from_truth"  # META_ANGLES of a log whose angles were computed from motion capture
+META_MESSAGES = "i2sl.messages"  # where an imported log's state columns come from (MESSAGES_FROM_TRUTH)
+MESSAGES_FROM_TRUTH = "from_truth"  # messages and own state: the truth track plus the own-state noise model
+META_OWN_STATE = "i2sl.own_state"  # the own-state noise (JSON of i2sl.estimation.own_state.OwnStateNoise) they were drawn with
 # truth track and ranges table of an imported experiment
 ROBOT, FROM_ROBOT, TO_NODE = "robot", "from_robot", "to_node"
 FROM_ID, TO_ID, KIND, RANGE_M, TRUTH_RANGE_M, FPP_DBM = "from_id", "to_id", "kind", "range_m", "truth_range_m", "fpp_dbm"
@@ -160,6 +165,13 @@ COLUMN_DOCS: dict[str, tuple[ColumnDoc, ...]] = {
         ColumnDoc(AZIMUTH_RAD, "float32", "rad", "angle of arrival in the horizontal plane, world frame, 0..2 pi"),
         ColumnDoc(ELEVATION_RAD, "float32", "rad", "angle of arrival above the horizontal plane, -pi/2..pi/2"),
         ColumnDoc(VALID, "int8", "-", "1 received, 0 lost (a missing row counts as lost)"),
+        *(ColumnDoc(c, "float32", u, f"optional (all 8 or none): {m}") for c, u, m in zip(STATE_CHANNELS, (
+            "m/s", "m/s", "rad/s", "m", "m/s", "m/s", "rad/s", "m"), (
+            "the source's message: its velocity estimate, x (own yaw frame = world frame)", "the source's message: y",
+            "the source's message: its yaw rate", "the source's message: its height above the floor",
+            "the follower's own velocity estimate, x", "the follower's own estimate: y",
+            "the follower's own yaw rate", "the follower's own height; the own columns are equal in every row of "
+            "one follower at one step"), strict=True)),
     ),
     SETPOINTS: (
         ColumnDoc(T_S, "float64", "s", "time of the control step, as in the log"),
@@ -269,10 +281,12 @@ def flight_schema() -> pa.Schema:
     )
 
 
-def readings_schema(**meta: object) -> pa.Schema:
-    """The ``readings`` log schema (one row per follower per source per control step); an importer adds ``meta``."""
+def readings_schema(messages: bool = False, **meta: object) -> pa.Schema:
+    """The ``readings`` log schema (one row per follower per source per control step); with ``messages`` the 8
+    state columns follow (:data:`READINGS_STATE_COLUMNS`); an importer adds ``meta``."""
+    state = [(c, _F32) for c in READINGS_STATE_COLUMNS] if messages else []
     return pa.schema([(T_S, pa.float64()), (FOLLOWER, pa.int16()), (SOURCE, pa.string()), (RSS_DBM, _F32),
-                      (AZIMUTH_RAD, _F32), (ELEVATION_RAD, _F32), (VALID, pa.int8())],
+                      (AZIMUTH_RAD, _F32), (ELEVATION_RAD, _F32), (VALID, pa.int8()), *state],
                      metadata=_metadata(READINGS, **meta))
 
 

@@ -81,7 +81,9 @@ def test_types_survive_parquet(tmp_path) -> None:
 def test_column_docs_cover_every_column() -> None:
     assert [d.column for d in S.COLUMN_DOCS[S.SAMPLES]] == S.samples_schema(3).names
     assert [d.column for d in S.COLUMN_DOCS[S.FLIGHT]] == S.flight_schema().names
-    assert [d.column for d in S.COLUMN_DOCS[S.READINGS]] == S.readings_schema().names == list(S.READINGS_COLUMNS)
+    assert [d.column for d in S.COLUMN_DOCS[S.READINGS]] == S.readings_schema(messages=True).names == [
+        *S.READINGS_COLUMNS, *S.READINGS_STATE_COLUMNS]
+    assert S.readings_schema().names == list(S.READINGS_COLUMNS)  # the state columns are optional
     assert [d.column for d in S.COLUMN_DOCS[S.SETPOINTS]] == S.setpoints_schema().names
     md = S.column_docs_markdown(S.SAMPLES)
     assert md.count("\n") == len(S.COLUMN_DOCS[S.SAMPLES]) + 1 and "`leader_obs`" in md

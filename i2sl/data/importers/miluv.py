@@ -24,6 +24,15 @@ How each reading is made:
 * Channel: the range rides in ``rss_dbm`` through the ``uwb`` family's encoding (:class:`RangeEncoding`).
 * Angles: MILUV measured none. Azimuth and elevation are computed from the motion-capture body
   centres at the step and the log's metadata says so (``i2sl.angles=from_truth``).
+* Messages (``own_states`` given, ``i2sl import miluv --messages``): the 8 state columns of a
+  12-channel reading (:mod:`i2sl.contracts.readings`). Every robot's own estimate (vx, vy, yaw
+  rate, height) at every step is ``own_states`` of the truth track (the workflow draws it with the
+  own-state noise model, :mod:`i2sl.estimation.own_state`); the source's estimate rides in the
+  ``msg_*`` columns only where that pair's range arrived (with ``hold_s``, the one of the step it
+  was read at; 0 where lost), the follower's own in the ``own_*`` columns of every row. MILUV's
+  robots sent no such messages: the metadata says so (``i2sl.messages=from_truth``). Velocities are
+  the world-frame mocap ones and the true yaw rate is taken as 0 (i2sl's fixed yaw, as the EKF and
+  the simulator assume), although MILUV's robots turn.
 
 The truth track holds every robot's centre at each step (linear interpolation of mocap) and its
 velocity (central difference over +-``VEL_HALF_WINDOW_S``). Bad input raises :class:`UserError`
@@ -35,6 +44,7 @@ from __future__ import annotations
 import json
 import math
 import re
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -52,6 +62,9 @@ ROBOT_DIR = re.compile(r"^ifo\d{3}$")
 ANCHOR_MAX_ID = 9  # ids 0..9 are anchors; a tag id is 10 k + {0, 1} on robot ifo00k
 VEL_HALF_WINDOW_S = 0.05  # velocity: (p(t + h) - p(t - h)) / 2h on the interpolated mocap track [s]
 ENDS = ("both", "initiator")
+# every robot's own estimate (T, N, 4: vx, vy [m/s], yaw rate [rad/s], height [m]) from the truth track's
+# positions and velocities (T, N, 3) at the control period dt [s]
+OwnStates = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
 
 
 def tag_robot(tag: int) -> str:
@@ -106,7 +119,7 @@ def _robots(src: Path, leader: str) -> list[str]:
 
 
 def convert(src: Path, *, leader: str, rate_hz: float, encoding: RangeEncoding, ends: str = "both",
-            hold_s: float = 0.0) -> Imported:
+            hold_s: float = 0.0, own_states: OwnStates | None = None, own_state_meta: str = "") -> Imported:
     """Convert one MILUV experiment directory (module docstring).
 
     Args:
@@ -116,6 +129,8 @@ def convert(src: Path, *, leader: str, rate_hz: float, encoding: RangeEncoding, 
         encoding: the range-to-RSS encoding of the ``uwb`` profile the log is read under.
         ends: who reads an inter-robot range: "both" or "initiator".
         hold_s: a reading is held for up to this long [s] (0: a step without a new range is lost).
+        own_states: with it, the log gets the message and own-state columns (module docstring).
+        own_state_meta: what ``own_states`` drew with (recorded as ``i2sl.own_state``).
 
     Raises:
         UserError: a missing file or column, unsorted time, a robot with ranges but no mocap, an
@@ -159,7 +174,13 @@ def convert(src: Path, *, leader: str, rate_hz: float, encoding: RangeEncoding, 
             S.META_ANGLES: S.ANGLES_FROM_TRUTH, S.META_ENDS: ends, S.META_HOLD: f"{hold_s:g}",
             S.META_ENCODING: json.dumps({"profile": encoding.profile, "p0_dbm": encoding.p0_dbm, "n": encoding.n,
                                          "floor_m": encoding.floor_m, "sensitivity_dbm": encoding.sensitivity_dbm})}
-    readings = _readings(t, pos, rows, step, agents, encoding, ends, meta, int(round(hold_s * rate_hz)))
+    est = None
+    if own_states is not None:
+        est = np.asarray(own_states(pos, vel, dt), dtype=np.float64)  # (T, N, 4)
+        if est.shape != (steps, len(order), 4) or not np.isfinite(est).all():
+            raise ValueError(f"own_states gave {est.shape}, not finite ({steps}, {len(order)}, 4)")
+        meta = {**meta, S.META_MESSAGES: S.MESSAGES_FROM_TRUTH, S.META_OWN_STATE: own_state_meta}
+    readings = _readings(t, pos, rows, step, agents, encoding, ends, meta, int(round(hold_s * rate_hz)), est)
     truth = _truth(t, pos, vel, order, {k: v for k, v in meta.items() if k in (S.META_SOURCE, S.META_EXPERIMENT,
                                                                                  S.META_AGENTS)})
     ranges = _ranges_table(rows, step, {S.META_SOURCE: "miluv", S.META_EXPERIMENT: src.name})
@@ -169,7 +190,7 @@ def convert(src: Path, *, leader: str, rate_hz: float, encoding: RangeEncoding, 
                "inter_ranges": int(inter.sum()), "anchor_ranges": int((~inter).sum()),
                "inter_read": int(((step >= 0) & inter).sum()), "ends": ends,
                "hold_s": hold_s, "received_share": float(readings.column(S.VALID).to_numpy().mean()) if readings.num_rows else 0.0,
-               "angles": S.ANGLES_FROM_TRUTH}
+               "angles": S.ANGLES_FROM_TRUTH, "messages": S.MESSAGES_FROM_TRUTH if est is not None else None}
     return Imported(readings=readings, truth=truth, ranges=ranges, summary=summary)
 
 
@@ -209,8 +230,10 @@ def _ranges(files: list[Path], robots: set[str]) -> dict[str, np.ndarray]:
 
 
 def _readings(t: np.ndarray, pos: np.ndarray, rows: dict[str, np.ndarray], step: np.ndarray, agents: dict[str, int],
-              enc: RangeEncoding, ends: str, meta: dict[str, str], hold: int = 0) -> pa.Table:
-    """The dense readings log: every follower's reading of every other agent at every step."""
+              enc: RangeEncoding, ends: str, meta: dict[str, str], hold: int = 0,
+              est: np.ndarray | None = None) -> pa.Table:
+    """The dense readings log: every follower's reading of every other agent at every step (with ``est``
+    (T, N, 4), every agent's own estimate, the 8 state columns too)."""
     steps, n = len(t), len(agents)
     rng_m = np.full((steps, n, n), np.nan)  # [step, receiver agent, source agent]
     use = np.flatnonzero((step >= 0) & (rows["kind"] == 0))  # time sorted: a later range overwrites
@@ -249,7 +272,12 @@ def _readings(t: np.ndarray, pos: np.ndarray, rows: dict[str, np.ndarray], step:
             pa.array(np.tile(names[source], steps), pa.string()),
             *(pa.array(np.ascontiguousarray(v, dtype=np.float32).reshape(rows_n)) for v in (rss, az, el)),
             pa.array(ok.astype(np.int8).reshape(rows_n))]
-    return pa.Table.from_arrays(cols, schema=S.readings_schema(**meta))
+    if est is not None:
+        msg = np.where(ok[..., None], est[at, source[None]], 0.0)  # (T, L, 4) the source's, sent with the range
+        own = np.broadcast_to(est[:, follower], msg.shape)  # (T, L, 4) the follower's own, every row
+        cols += [pa.array(np.ascontiguousarray(v[..., k], dtype=np.float32).reshape(rows_n)) for v in (msg, own)
+                 for k in range(4)]
+    return pa.Table.from_arrays(cols, schema=S.readings_schema(messages=est is not None, **meta))
 
 
 def _truth(t: np.ndarray, pos: np.ndarray, vel: np.ndarray, order: list[str], meta: dict[str, str]) -> pa.Table:

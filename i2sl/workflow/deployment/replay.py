@@ -12,6 +12,10 @@ follower at every step (setpoints.parquet), a Rerun recording of the readings an
 time (replay.rrd), the config and a summary. On a simulated flight's log the setpoints are the
 commands that flight logged, bit for bit, at every step its followers flew (during the leader's
 head start the flight's followers hover by rule, whatever a controller would say).
+
+A log with the 8 state columns (12-channel readings) replays through every controller: one that
+reads the messages (:func:`reads_messages`) gets all 12 channels, any other the 4 radio ones. A
+log without them is refused, in one line, for a controller that reads the messages.
 """
 
 from __future__ import annotations
@@ -26,7 +30,8 @@ import pyarrow.parquet as pq
 
 from i2sl.config.compose import load_saved_config, override_key
 from i2sl.config.schema import I2SLConfig
-from i2sl.contracts.controllers import TruthController
+from i2sl.contracts.controllers import ReadingsController, TruthController
+from i2sl.contracts.readings import CHANNELS, STATE_CHANNELS
 from i2sl.data import schema as S
 from i2sl.data.importers import table_metadata
 from i2sl.data.readings_log import ReadingsLog, log_table, read_log, write_log
@@ -94,16 +99,41 @@ def prepare_replay(path: Path, overrides: list[str]) -> tuple[ReadingsLog, list[
     return log, [] if given else [f"swarm.followers={log.followers}"]
 
 
+def reads_messages(controller: ReadingsController) -> bool:
+    """The controller reads each neighbour's message and its own state (12-channel readings): a model
+    trained under ``sensor.messages`` (its ``messages``), or Li et al.'s EKF."""
+    from i2sl.control.ekf import EkfController
+
+    return bool(getattr(controller, "messages", False)) or isinstance(controller, EkfController)
+
+
+def fed_readings(readings: np.ndarray, controller: ReadingsController, where: str, source: object) -> np.ndarray:
+    """``readings`` (..., C) as ``controller`` reads them: all 12 channels, or the 4 radio channels.
+
+    Raises:
+        UserError: the controller reads the messages and ``source`` (a log) has only the 4 radio channels.
+    """
+    if not reads_messages(controller):
+        return readings[..., :len(CHANNELS)]
+    if readings.shape[-1] < len(CHANNELS) + len(STATE_CHANNELS):
+        raise UserError(f"{source}: {where} needs the message columns {', '.join(STATE_CHANNELS)}; this log has only "
+                        f"the {len(CHANNELS)} radio channels (import it with --messages, or log a flight flown under "
+                        "sensor.messages=true)")
+    return readings
+
+
 def replay_commands(cfg: I2SLConfig, log: ReadingsLog,
                     on_progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, np.ndarray, str]:
     """Feed ``log`` step by step into ``cfg.controller``.
 
     Returns:
-        setpoints (T, F, 3) float32 [m/s], the readings fed (T, F, F + 1, 4) and the controller's name.
+        setpoints (T, F, 3) float32 [m/s], the readings fed (T, F, F + 1, C: 12 to a controller that reads
+        the messages, else 4) and the controller's name.
 
     Raises:
         UserError: a controller that reads true positions, a log at another rate than the
-            controller's, more neighbours than the controller holds.
+            controller's, more neighbours than the controller holds, a log without the message
+            columns for a controller that reads them.
     """
     world = world_from_config(cfg)
     controller = make_controller(cfg, world)
@@ -118,7 +148,7 @@ def replay_commands(cfg: I2SLConfig, log: ReadingsLog,
         raise UserError(f"sensor.k_strongest={k}: {where} holds at most {limit} neighbours")
     if not k:
         log.check_slots(limit, where)
-    readings = log.readings(cfg.sensor.sensitivity_dbm)
+    readings = fed_readings(log.readings(cfg.sensor.sensitivity_dbm), controller, where, log.path)
     buffer = world.receiver(getattr(controller, "history", 5))
     controller.reset(1)
     out = np.zeros((log.steps, log.followers, 3), dtype=np.float32)
@@ -161,12 +191,13 @@ def run_replay(cfg: I2SLConfig, log: ReadingsLog, config_yaml: str, out: Path, *
                                      "steps": log.steps})
     speed = np.linalg.norm(cmd, axis=-1)
     summary = {"log": str(log.path), "controller": name, "followers": log.followers, "steps": log.steps,
+               "channels": int(readings.shape[-1]),
                "duration_s": float(log.t_s[-1] - log.t_s[0]), "rate_hz": cfg.sim.control_hz,
                "lost_share": float(1.0 - (readings[..., 3] > 0.5).sum() / (log.steps * log.followers ** 2)),
                "mean_speed_ms": float(speed.mean()), "max_speed_ms": float(speed.max()),
                "rrd": "replay.rrd" if rrd else None,
                **({"trained_radio": note} if note else {}),
                **{k[5:]: v for k, v in table_metadata(log.path).items()
-                  if k in (S.META_SOURCE, S.META_ANGLES, S.META_EXPERIMENT)}}
+                  if k in (S.META_SOURCE, S.META_ANGLES, S.META_MESSAGES, S.META_EXPERIMENT)}}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     return summary

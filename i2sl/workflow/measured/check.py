@@ -40,12 +40,15 @@ def intervals_s(valid: np.ndarray, dt: float) -> np.ndarray:
 
 
 def simulate(cfg: I2SLConfig, truth: Truth, rng: np.random.Generator, worlds: int = WORLDS) -> np.ndarray:
-    """(T, W, F, N, 4) readings of ``cfg.sensor`` at the true positions, ``worlds`` independent draws."""
+    """(T, W, F, N, C) readings of ``cfg.sensor`` at the true positions, ``worlds`` independent draws (C = 12
+    with ``sensor.messages``: the messages and own states drawn from the true velocities and heights)."""
     world = world_from_config(cfg)
     pos = np.broadcast_to(truth.pos[:, None], (len(truth.t_s), worlds, *truth.pos.shape[1:]))  # (T, W, N, 3)
+    vel = np.broadcast_to(truth.vel[:, None], pos.shape)  # (T, W, N, 3)
     out, state = [], None
     for k in range(len(truth.t_s)):
-        r, state = world.sense_step(np.ascontiguousarray(pos[k]), state, rng)
+        r, state = world.sense_step(np.ascontiguousarray(pos[k]), state, rng,
+                                    vel=np.ascontiguousarray(vel[k]) if cfg.sensor.messages else None)
         out.append(r)
     return np.stack(out)
 

@@ -28,7 +28,7 @@ from i2sl.data.readings_log import ReadingsLog, read_log
 from i2sl.errors import UserError
 from i2sl.flocking.controllers import OracleController
 from i2sl.workflow.build import make_controller, world_from_config
-from i2sl.workflow.deployment.replay import prepare_replay, replay_commands
+from i2sl.workflow.deployment.replay import fed_readings, prepare_replay, replay_commands
 from i2sl.workflow.measured.check import simulate
 from i2sl.workflow.measured.tables import log_meta, read_truth
 
@@ -61,9 +61,10 @@ def oracle_commands(cfg: I2SLConfig, pos: np.ndarray, vel: np.ndarray) -> np.nda
 
 
 def sim_commands(cfg: I2SLConfig, controller_name: str, readings: np.ndarray) -> np.ndarray:
-    """(T, W, F, 3) a controller's setpoints on simulated readings (T, W, F, N, 4), W worlds at once."""
+    """(T, W, F, 3) a controller's setpoints on simulated readings (T, W, F, N, C), W worlds at once."""
     world = world_from_config(cfg)
     controller = make_controller(cfg, world, controller_name)
+    readings = fed_readings(readings, controller, f"controller={controller_name}", f"sensor={cfg.sensor.profile}")
     buffer = world.receiver(getattr(controller, "history", 5))
     controller.reset(readings.shape[1])
     return np.stack([controller.command(buffer.push(readings[k])) for k in range(len(readings))])
@@ -91,7 +92,7 @@ def run_replay_compare(cfg: I2SLConfig, log: Path, controllers: list[str], out: 
     check_encoding(cfg, log)
     oracle = oracle_commands(cfg, truth.pos, truth.vel)  # (T, F, 3)
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, 25]))
-    sim = simulate(cfg, truth, rng, DRAWS)  # (T, W, F, N, 4)
+    sim = simulate(cfg, truth, rng, DRAWS)  # (T, W, F, N, C)
     sim_also = None
     if also:
         from i2sl.config.compose import load_config
@@ -119,9 +120,11 @@ def run_replay_compare(cfg: I2SLConfig, log: Path, controllers: list[str], out: 
                          "oracle_speed_ms": float(np.linalg.norm(oracle[:, i], axis=-1).mean())})
     meta = log_meta(log)
     command = f"i2sl replay-compare {log} --controllers {','.join(controllers)}" + (f" --also {also}" if also else "")
-    md = table_markdown(rows, log, command, meta.get(S.META_ANGLES), cfg.sensor.profile, also)
+    md = table_markdown(rows, log, command, meta.get(S.META_ANGLES), cfg.sensor.profile, also,
+                        messages=meta.get(S.META_MESSAGES))
     result = {"log": str(log), "rows": rows, "sensor": cfg.sensor.profile, "draws": DRAWS, "steps": real.steps,
-              "also": also or None, "angles": meta.get(S.META_ANGLES), "open_loop": True, "command": command, "markdown": md}
+              "also": also or None, "angles": meta.get(S.META_ANGLES),
+              "messages": meta.get(S.META_MESSAGES), "open_loop": True, "command": command, "markdown": md}
     (out / "compare.md").write_text(md)
     (out / "compare.json").write_text(json.dumps({k: v for k, v in result.items() if k != "markdown"}, indent=2))
     return result
@@ -134,9 +137,11 @@ def _with(cfg: I2SLConfig, controller: str) -> I2SLConfig:
 
 
 def table_markdown(rows: list[dict], log: Path, command: str, angles: str | None, sensor: str = "",
-                   also: str = "") -> str:
+                   also: str = "", messages: str | None = None) -> str:
     """The replay table (open loop)."""
     note = " Angles from motion capture (flagged in the log)." if angles == S.ANGLES_FROM_TRUTH else ""
+    if messages == S.MESSAGES_FROM_TRUTH:
+        note += " Messages and own state from the truth track with the own-state noise (flagged in the log)."
     extra = f" (c) vs same controller on sensor={also} readings |" if also else ""
     out = [f"Open-loop replay of {log.name} (`{command}`): |Δ| of the 3-D setpoint [m/s], median / 95th percentile "
            f"over the steps.{note}", "",

@@ -13,22 +13,26 @@ from pathlib import Path
 from i2sl.workflow.job import Job, JobContext, Line, Outcome, text
 
 
-def _import(ctx: JobContext, source: str, src: Path, out: Path, leader: str, ends: str, hold_s: float) -> Outcome:
+def _import(ctx: JobContext, source: str, src: Path, out: Path, leader: str, ends: str, hold_s: float,
+            messages: bool) -> Outcome:
     from i2sl.workflow.measured.imports import run_import
 
-    r = run_import(ctx.cfg, source, src, out, leader=leader, ends=ends, hold_s=hold_s)
+    r = run_import(ctx.cfg, source, src, out, leader=leader, ends=ends, hold_s=hold_s, messages=messages)
     lines = [Line(f"{r['experiment']}: leader {r['leader']}, followers {', '.join(r['followers']) or 'none'}; "
                   f"{r['steps']} steps at {r['rate_hz']:g} Hz ({r['duration_s']:.1f} s); {r['inter_ranges']} "
                   f"inter-robot and {r['anchor_ranges']} anchor ranges; {r['received_share']:.1%} of readings "
-                  "received; angles from motion capture (flagged in the log)", highlight=False),
+                  "received; angles from motion capture (flagged in the log)"
+                  + ("; messages and own state from the truth track with the own-state noise (flagged)"
+                     if messages else ""), highlight=False),
              Line(f"output: {r['log']} (+ {Path(r['truth']).name}, {Path(r['ranges']).name})")]
     return Outcome(r, lines, inputs=[("experiment", src, None)], outputs=[(Path(f).name, f) for f in r["files"]])
 
 
-def import_job(source: str, src: Path, out: Path, *, leader: str, ends: str, hold_s: float) -> Job:
-    """``i2sl import SOURCE DIR --out LOG`` (under ``sensor=uwb`` unless the overrides choose another)."""
+def import_job(source: str, src: Path, out: Path, *, leader: str, ends: str, hold_s: float,
+               messages: bool = False) -> Job:
+    """``i2sl import SOURCE DIR --out LOG [--messages]`` (under ``sensor=uwb`` unless the overrides choose another)."""
     return Job("import", functools.partial(_import, source=source, src=src, out=out, leader=leader, ends=ends,
-                                           hold_s=hold_s), defaults=("sensor=uwb",))
+                                           hold_s=hold_s, messages=messages), defaults=("sensor=uwb",))
 
 
 def _radio_fit(ctx: JobContext, log: Path, kind: str, name: str) -> Outcome:
