@@ -269,7 +269,12 @@ def load_saved_config(path: Path) -> I2SLConfig:
     """
     register()
     try:
-        raw = OmegaConf.merge(OmegaConf.structured(I2SLConfig), OmegaConf.load(path))
+        base = OmegaConf.structured(I2SLConfig)
+        for key in base:  # a frozen section (own_state: OwnStateNoise) still takes the saved values
+            node = base._get_node(key)
+            if isinstance(node, DictConfig):
+                OmegaConf.set_readonly(node, None)
+        raw = OmegaConf.merge(base, OmegaConf.load(path))
     except (OmegaConfBaseException, ValueError) as exc:  # yaml errors are ValueErrors
         raise ConfigError(f"{path}: {_one_line(exc)}") from None
     except Exception as exc:  # noqa: BLE001 - e.g. yaml.YAMLError or a file that is not text

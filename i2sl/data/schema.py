@@ -81,6 +81,7 @@ META_SOURCE, META_EXPERIMENT, META_ANGLES = "i2sl.source", "i2sl.experiment", "i
 META_AGENTS, META_ENCODING, META_ENDS = "i2sl.agents", "i2sl.range_encoding", "i2sl.range_ends"
 META_HOLD = "i2sl.hold_s"  # an imported log's readings are held this long [s] (0: none)
 ANGLES_FROM_TRUTH = "from_truth"  # META_ANGLES of a log whose angles were computed from motion capture
+ANGLES_NONE = "none"  # META_ANGLES of a range-only log (imported under sensor.uwb.angles=false): 0 in both angles
 META_MESSAGES = "i2sl.messages"  # where an imported log's state columns come from (MESSAGES_FROM_TRUTH)
 MESSAGES_FROM_TRUTH = "from_truth"  # messages and own state: the truth track plus the own-state noise model
 META_OWN_STATE = "i2sl.own_state"  # the own-state noise (JSON of i2sl.estimation.own_state.OwnStateNoise) they were drawn with

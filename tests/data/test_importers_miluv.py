@@ -6,6 +6,7 @@ absent those tests skip and say why. The files are never copied into the reposit
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -182,3 +183,47 @@ def test_hold_keeps_the_last_reading_with_its_angles(tmp_path: Path) -> None:
 def test_truth_and_ranges_columns_are_documented() -> None:
     assert [d.column for d in S.COLUMN_DOCS[S.TRUTH]] == S.truth_schema().names
     assert [d.column for d in S.COLUMN_DOCS[S.RANGES]] == S.ranges_schema().names
+
+
+def _fake_own_states(pos: np.ndarray, vel: np.ndarray, dt: float) -> np.ndarray:
+    """(T, N, 4) an estimate that names its step and robot: (step, robot, 0.5, 1 + robot)."""
+    steps, n = pos.shape[:2]
+    k, a = np.meshgrid(np.arange(steps), np.arange(n), indexing="ij")
+    return np.stack([k, a, np.full(k.shape, 0.5), 1.0 + a], axis=-1).astype(float)
+
+
+def test_messages_ride_only_with_the_ranges_and_are_flagged(tmp_path: Path) -> None:
+    im = convert(write_experiment(tmp_path), own_states=_fake_own_states, own_state_meta="{}", angles=False)
+    meta = im.readings.schema.metadata
+    assert meta[S.META_MESSAGES.encode()] == S.MESSAGES_FROM_TRUTH.encode() and im.summary["messages"] == "from_truth"
+    assert meta[S.META_ANGLES.encode()] == S.ANGLES_NONE.encode()
+    t = im.readings.to_pandas()
+    assert list(t.columns) == [*S.READINGS_COLUMNS, *S.READINGS_STATE_COLUMNS]
+    step = np.round(t[S.T_S].to_numpy() / 0.1).astype(int)
+    src = t[S.SOURCE].map(lambda s: 0 if s == S.LEADER_SOURCE else int(s)).to_numpy()
+    got, lost = t[S.VALID].to_numpy() == 1, t[S.VALID].to_numpy() == 0
+    assert got.sum() == 4 and (t.loc[got, [S.AZIMUTH_RAD, S.ELEVATION_RAD]].to_numpy() == 0).all()  # range only
+    msg = t[list(S.READINGS_STATE_COLUMNS[:4])].to_numpy()
+    assert (msg[lost] == 0).all()  # no range, no message
+    assert np.array_equal(msg[got], _fake_own_states(np.zeros((step.max() + 1, 3, 3)), None, 0.1)[step[got], src[got]])
+    own = t[list(S.READINGS_STATE_COLUMNS[4:])].to_numpy()  # every row, received or not: the follower's own
+    assert np.array_equal(own[:, :2], np.stack([step, t[S.FOLLOWER].to_numpy()], axis=1).astype(float))
+
+
+def test_real_excerpt_with_messages_replays_through_the_ekf(tmp_path: Path) -> None:
+    needs_real()
+    out, runs = tmp_path / "c3m.parquet", tmp_path / "runs"
+    res = CliRunner().invoke(app, ["import", "miluv", str(REAL_C3), "--out", str(out), "--messages", "sensor=uwb_twr",
+                                   f"paths.runs={runs}"])
+    assert res.exit_code == 0, res.output
+    t = pq.read_table(out)
+    assert t.schema.metadata[S.META_MESSAGES.encode()] == b"from_truth"
+    df = t.to_pandas()
+    got = df[S.VALID] == 1
+    assert (df.loc[~got, "msg_height_m"] == 0).all() and df.loc[got, "msg_height_m"].between(0.05, 2.0).all()
+    assert df["own_height_m"].between(0.05, 2.0).all()  # the follower's own height, in every row
+    res = CliRunner().invoke(app, ["replay", str(out), "controller=ekf", "platform=crazyflie", "sensor=uwb_twr",
+                                   f"out={tmp_path / 'replay'}", f"paths.runs={runs}"])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((tmp_path / "replay" / "summary.json").read_text())
+    assert summary["messages"] == "from_truth" and summary["channels"] == 12 and summary["angles"] == "none"

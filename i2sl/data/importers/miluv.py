@@ -23,7 +23,9 @@ How each reading is made:
   would; the metadata records it (``i2sl.hold_s``).
 * Channel: the range rides in ``rss_dbm`` through the ``uwb`` family's encoding (:class:`RangeEncoding`).
 * Angles: MILUV measured none. Azimuth and elevation are computed from the motion-capture body
-  centres at the step and the log's metadata says so (``i2sl.angles=from_truth``).
+  centres at the step and the log's metadata says so (``i2sl.angles=from_truth``). Read under a
+  range-only radio (``angles=False``: ``sensor.uwb.angles=false``, e.g. ``sensor=uwb_twr``) both
+  angles are 0, as that radio writes them (``i2sl.angles=none``).
 * Messages (``own_states`` given, ``i2sl import miluv --messages``): the 8 state columns of a
   12-channel reading (:mod:`i2sl.contracts.readings`). Every robot's own estimate (vx, vy, yaw
   rate, height) at every step is ``own_states`` of the truth track (the workflow draws it with the
@@ -119,7 +121,8 @@ def _robots(src: Path, leader: str) -> list[str]:
 
 
 def convert(src: Path, *, leader: str, rate_hz: float, encoding: RangeEncoding, ends: str = "both",
-            hold_s: float = 0.0, own_states: OwnStates | None = None, own_state_meta: str = "") -> Imported:
+            hold_s: float = 0.0, angles: bool = True, own_states: OwnStates | None = None,
+            own_state_meta: str = "") -> Imported:
     """Convert one MILUV experiment directory (module docstring).
 
     Args:
@@ -129,6 +132,7 @@ def convert(src: Path, *, leader: str, rate_hz: float, encoding: RangeEncoding, 
         encoding: the range-to-RSS encoding of the ``uwb`` profile the log is read under.
         ends: who reads an inter-robot range: "both" or "initiator".
         hold_s: a reading is held for up to this long [s] (0: a step without a new range is lost).
+        angles: the angles from the mocap centres (True), or 0 for a range-only radio (False).
         own_states: with it, the log gets the message and own-state columns (module docstring).
         own_state_meta: what ``own_states`` drew with (recorded as ``i2sl.own_state``).
 
@@ -171,7 +175,7 @@ def convert(src: Path, *, leader: str, rate_hz: float, encoding: RangeEncoding, 
     step[(step < 0) | (step >= steps)] = -1
     agents = {r: k for k, r in enumerate(order)}
     meta = {S.META_SOURCE: "miluv", S.META_EXPERIMENT: src.name, S.META_AGENTS: json.dumps(order),
-            S.META_ANGLES: S.ANGLES_FROM_TRUTH, S.META_ENDS: ends, S.META_HOLD: f"{hold_s:g}",
+            S.META_ANGLES: S.ANGLES_FROM_TRUTH if angles else S.ANGLES_NONE, S.META_ENDS: ends, S.META_HOLD: f"{hold_s:g}",
             S.META_ENCODING: json.dumps({"profile": encoding.profile, "p0_dbm": encoding.p0_dbm, "n": encoding.n,
                                          "floor_m": encoding.floor_m, "sensitivity_dbm": encoding.sensitivity_dbm})}
     est = None
@@ -180,7 +184,7 @@ def convert(src: Path, *, leader: str, rate_hz: float, encoding: RangeEncoding, 
         if est.shape != (steps, len(order), 4) or not np.isfinite(est).all():
             raise ValueError(f"own_states gave {est.shape}, not finite ({steps}, {len(order)}, 4)")
         meta = {**meta, S.META_MESSAGES: S.MESSAGES_FROM_TRUTH, S.META_OWN_STATE: own_state_meta}
-    readings = _readings(t, pos, rows, step, agents, encoding, ends, meta, int(round(hold_s * rate_hz)), est)
+    readings = _readings(t, pos, rows, step, agents, encoding, ends, meta, int(round(hold_s * rate_hz)), est, angles)
     truth = _truth(t, pos, vel, order, {k: v for k, v in meta.items() if k in (S.META_SOURCE, S.META_EXPERIMENT,
                                                                                  S.META_AGENTS)})
     ranges = _ranges_table(rows, step, {S.META_SOURCE: "miluv", S.META_EXPERIMENT: src.name})
@@ -190,7 +194,7 @@ def convert(src: Path, *, leader: str, rate_hz: float, encoding: RangeEncoding, 
                "inter_ranges": int(inter.sum()), "anchor_ranges": int((~inter).sum()),
                "inter_read": int(((step >= 0) & inter).sum()), "ends": ends,
                "hold_s": hold_s, "received_share": float(readings.column(S.VALID).to_numpy().mean()) if readings.num_rows else 0.0,
-               "angles": S.ANGLES_FROM_TRUTH, "messages": S.MESSAGES_FROM_TRUTH if est is not None else None}
+               "angles": meta[S.META_ANGLES], "messages": S.MESSAGES_FROM_TRUTH if est is not None else None}
     return Imported(readings=readings, truth=truth, ranges=ranges, summary=summary)
 
 
@@ -231,7 +235,7 @@ def _ranges(files: list[Path], robots: set[str]) -> dict[str, np.ndarray]:
 
 def _readings(t: np.ndarray, pos: np.ndarray, rows: dict[str, np.ndarray], step: np.ndarray, agents: dict[str, int],
               enc: RangeEncoding, ends: str, meta: dict[str, str], hold: int = 0,
-              est: np.ndarray | None = None) -> pa.Table:
+              est: np.ndarray | None = None, angles: bool = True) -> pa.Table:
     """The dense readings log: every follower's reading of every other agent at every step (with ``est``
     (T, N, 4), every agent's own estimate, the 8 state columns too)."""
     steps, n = len(t), len(agents)
@@ -263,8 +267,9 @@ def _readings(t: np.ndarray, pos: np.ndarray, rows: dict[str, np.ndarray], step:
                    enc.sensitivity_dbm)
     rel = pos[at, source[None]] - pos[at, follower[None]]  # (T, L, 3) source minus receiver, centres, when read
     dist = np.linalg.norm(rel, axis=-1)
-    az = np.where(ok, np.mod(np.arctan2(rel[..., 1], rel[..., 0]), 2 * np.pi), 0.0)
-    el = np.where(ok, np.arcsin(np.clip(rel[..., 2] / np.maximum(dist, 1e-9), -1.0, 1.0)), 0.0)
+    ok_angle = ok & angles  # a range-only radio writes 0 in both angle channels
+    az = np.where(ok_angle, np.mod(np.arctan2(rel[..., 1], rel[..., 0]), 2 * np.pi), 0.0)
+    el = np.where(ok_angle, np.arcsin(np.clip(rel[..., 2] / np.maximum(dist, 1e-9), -1.0, 1.0)), 0.0)
     names = np.array([S.LEADER_SOURCE] + [str(j) for j in range(1, n)], dtype=object)
     rows_n = steps * len(follower)
     cols = [pa.array(np.repeat(t, len(follower)), pa.float64()),

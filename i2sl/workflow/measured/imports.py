@@ -48,6 +48,7 @@ def run_import(cfg: I2SLConfig, source: str, src: Path, out: Path, *, leader: st
                hold_s: float = 0.0, messages: bool = False) -> dict:
     """Convert ``src`` with the ``source`` converter at ``cfg.sim.control_hz`` under ``cfg.sensor``'s
     encoding and write the log ``out`` with its truth track and ranges beside it (all or nothing).
+    Under a range-only profile (``sensor.uwb.angles=false``) the log's angles are 0.
 
     ``messages``: the log also gets the message and own-state columns, from the truth track with
     ``cfg.own_state``'s noise (seeded by ``cfg.seed``), flagged ``i2sl.messages=from_truth``.
@@ -61,7 +62,8 @@ def run_import(cfg: I2SLConfig, source: str, src: Path, out: Path, *, leader: st
         extra = {"own_states": own_state_track(cfg.own_state, rng),
                  "own_state_meta": json.dumps({**asdict(cfg.own_state), "seed": cfg.seed})}
     imported = IMPORTERS[source](Path(src), leader=leader, rate_hz=float(cfg.sim.control_hz),
-                                 encoding=range_encoding(cfg.sensor), ends=ends, hold_s=hold_s, **extra)
+                                 encoding=range_encoding(cfg.sensor), ends=ends, hold_s=hold_s,
+                                 angles=cfg.sensor.uwb.angles, **extra)
     paths = write_imported(out, imported)
     truth, ranges = companion_paths(out)
     return {**imported.summary, "source": source, "log": str(out), "truth": str(truth), "ranges": str(ranges),

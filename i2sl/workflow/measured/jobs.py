@@ -21,7 +21,8 @@ def _import(ctx: JobContext, source: str, src: Path, out: Path, leader: str, end
     lines = [Line(f"{r['experiment']}: leader {r['leader']}, followers {', '.join(r['followers']) or 'none'}; "
                   f"{r['steps']} steps at {r['rate_hz']:g} Hz ({r['duration_s']:.1f} s); {r['inter_ranges']} "
                   f"inter-robot and {r['anchor_ranges']} anchor ranges; {r['received_share']:.1%} of readings "
-                  "received; angles from motion capture (flagged in the log)"
+                  "received; " + ("angles from motion capture (flagged in the log)" if r["angles"] == "from_truth"
+                                  else "range only (angles 0)")
                   + ("; messages and own state from the truth track with the own-state noise (flagged)"
                      if messages else ""), highlight=False),
              Line(f"output: {r['log']} (+ {Path(r['truth']).name}, {Path(r['ranges']).name})")]
