@@ -168,11 +168,13 @@ COLUMN_DOCS: dict[str, tuple[ColumnDoc, ...]] = {
         ColumnDoc(VALID, "int8", "-", "1 received, 0 lost (a missing row counts as lost)"),
         *(ColumnDoc(c, "float32", u, f"optional (all 8 or none): {m}") for c, u, m in zip(STATE_CHANNELS, (
             "m/s", "m/s", "rad/s", "m", "m/s", "m/s", "rad/s", "m"), (
-            "the source's message: its velocity estimate, x (own yaw frame = world frame)", "the source's message: y",
+            "the source's message, sent on the exchange: its velocity estimate, x (own yaw frame = world frame); "
+            "every msg_ column is 0 where valid is 0", "the source's message: its velocity estimate, y",
             "the source's message: its yaw rate", "the source's message: its height above the floor",
-            "the follower's own velocity estimate, x", "the follower's own estimate: y",
-            "the follower's own yaw rate", "the follower's own height; the own columns are equal in every row of "
-            "one follower at one step"), strict=True)),
+            "the follower's own estimate: its velocity, x; every own_ column is the same in all rows of one "
+            "follower at one step, received or not", "the follower's own estimate: its velocity, y",
+            "the follower's own estimate: its yaw rate", "the follower's own estimate: its height above the floor"),
+            strict=True)),
     ),
     SETPOINTS: (
         ColumnDoc(T_S, "float64", "s", "time of the control step, as in the log"),

@@ -129,3 +129,27 @@ def test_a_12_channel_log_replays_through_every_controller(args, channels, model
     summary = json.loads((out / "summary.json").read_text())
     assert summary["channels"] == channels and summary["steps"] == 20
     assert math.isfinite(summary["max_speed_ms"])
+
+
+def test_a_flight_with_messages_replays_through_the_ekf_exactly(tmp_path, monkeypatch) -> None:
+    """zigzag under sensor=uwb_twr -> i2sl readings (the 12-channel log) -> replay: the flight's commands."""
+    import pandas as pd
+
+    monkeypatch.chdir(tmp_path)
+    cli = _cli()
+    fly = ["controller=ekf", *TWR, "platform=crazyflie", "swarm.followers=3"]
+    res = cli("zigzag", *fly, "experiment.max_duration_s=10", "experiment.record=false", "experiment.figures=false",
+              "out=fly")
+    assert res.exit_code == 0, res.output
+    res = cli("readings", "fly", "--out", "log.parquet")
+    assert res.exit_code == 0, res.output
+    assert read_log(Path("log.parquet")).messages
+    res = cli("replay", "log.parquet", *fly, "out=rep")
+    assert res.exit_code == 0, res.output
+    df = pd.read_parquet("fly/flight.parquet")
+    df = df[df.agent > 0].sort_values(["step", "agent"])
+    want = df[[S.CMD_VX, S.CMD_VY, S.CMD_VZ]].to_numpy().reshape(-1, 3, 3)
+    got = pd.read_parquet("rep/setpoints.parquet")[[S.CMD_VX, S.CMD_VY, S.CMD_VZ]].to_numpy().reshape(-1, 3, 3)
+    flying = slice(50, None)  # after the leader's 5 s head start (the flight's followers hover by rule)
+    assert got.shape == want.shape and np.abs(want[flying]).max() > 0.05
+    assert np.array_equal(got[flying], want[flying])
