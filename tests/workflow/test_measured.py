@@ -159,3 +159,18 @@ def test_the_trained_radio_warning_is_a_line_of_the_flight_and_recorded(tmp_path
     assert lines[-1] == "output: fly"
     note = json.loads((tmp_path / "fly" / "metrics.json").read_text())["trained_radio"]
     assert note["trained"] == "paper" and note["flown"] == "realistic" and "noise_sigma_db" in note["differs"]
+
+
+def test_replay_compare_of_the_ekf_with_messages_and_the_fitted_radio(tmp_path: Path) -> None:
+    """Range only with the messages: the EKF on the real log, its (b) and its (c) on the fitted radio with the
+    run's channels (messages, no angles); the log's flag reaches compare.json."""
+    if not C3.is_dir():
+        pytest.skip(f"the MILUV excerpt is absent: {REAL} (set I2SL_REAL_DIR to the directory holding miluv/)")
+    cfg, _ = load_config(["sensor=uwb_twr", "platform=crazyflie", "swarm.followers=2"])
+    log = run_import(cfg, "miluv", C3, tmp_path / "c3m.parquet", leader="ifo001", messages=True)["log"]
+    r = run_replay_compare(cfg, Path(log), ["ekf"], tmp_path, also="miluv")
+    assert r["messages"] == "from_truth" and r["angles"] == "none"
+    assert [row["follower"] for row in r["rows"]] == [1, 2]
+    for row in r["rows"]:  # the fitted radio's sparse readings move the EKF as the real ones do, dense ones less so
+        assert row["vs_also"][0] < row["vs_oracle"][0] and row["sim_vs_oracle"][0] < row["vs_oracle"][0]
+    assert "Messages and own state from the truth track" in (tmp_path / "compare.md").read_text()

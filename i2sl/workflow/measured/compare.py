@@ -80,7 +80,9 @@ def run_replay_compare(cfg: I2SLConfig, log: Path, controllers: list[str], out: 
 
     ``also``: a sensor profile (e.g. the fitted ``miluv``, composed on its own as ``i2sl
     radio-check`` does, so no platform override applies) whose simulated readings give a third
-    reference (c): the radio's error and sparsity as fitted, without the rest of the real log.
+    reference (c): the radio's error and sparsity as fitted, without the rest of the real log. It keeps
+    the run's channels, so the same controller reads it: with ``sensor.messages`` the messages, and
+    under a range-only run (``sensor.uwb.angles=false``) no angles.
     """
     log = Path(log)
     if not controllers:
@@ -97,8 +99,11 @@ def run_replay_compare(cfg: I2SLConfig, log: Path, controllers: list[str], out: 
     if also:
         from i2sl.config.compose import load_config
 
+        same = [f"sensor.messages={str(cfg.sensor.messages).lower()}"]
+        if cfg.sensor.family == "uwb" and not cfg.sensor.uwb.angles:
+            same.append("sensor.uwb.angles=false")
         a_cfg, _ = load_config([f"sensor={also}", f"swarm.followers={real.followers}",
-                                f"sim.control_hz={cfg.sim.control_hz}"])
+                                f"sim.control_hz={cfg.sim.control_hz}", *same])
         check_encoding(a_cfg, log)
         sim_also = simulate(a_cfg, truth, rng, DRAWS)
     rows, per = [], {}
