@@ -39,17 +39,24 @@ def errors(readings: np.ndarray, pos: np.ndarray, followers: int) -> tuple[np.nd
     return np.array(err), np.array(used)
 
 
+LATE_STEP = 200  # 20 s at 10 Hz: the filters' start left out
+
+
+def stats(e: np.ndarray) -> str:
+    return f"{np.median(e):.2f} | {np.percentile(e, 95):.2f}" if e.size else "- | -"
+
+
 def row(name: str, readings: np.ndarray, pos: np.ndarray, followers: int) -> str:
     err, used = errors(readings, pos, followers)
     got = readings[:, 0, ..., 3][:, ~np.eye(followers, followers + 1, 1, dtype=bool)] > 0.5
-    e = err[used]
-    stat = f"{np.median(e):.2f} | {np.percentile(e, 95):.2f}" if e.size else "- | -"
-    return f"| {name} | {got.mean():.3f} | {used.mean():.3f} | {stat} |"
+    late = err[LATE_STEP:][used[LATE_STEP:]]
+    return f"| {name} | {got.mean():.3f} | {used.mean():.3f} | {stats(err[used])} | {stats(late)} |"
 
 
 logs = [Path(a) for a in sys.argv[1:]] or [Path("runs/real/c3m.parquet")]
-print("| readings | received share | estimate used share | median error [m] | p95 error [m] |")
-print("|---|---|---|---|---|")
+print("| readings | received share | estimate used share | median error [m] | p95 error [m] | median after 20 s [m] | "
+      "p95 after 20 s [m] |")
+print("|---|---|---|---|---|---|---|")
 for path in logs:
     log = read_log(path)
     if not log.messages:
