@@ -59,9 +59,22 @@ def guarded(fn: Callable[[], Any]) -> Any:
         raise typer.Exit(1) from None
 
 
+def _group_lines(group: str, options: list[str], width: int = 72) -> list[str]:
+    """``group=a|b|...`` lines of at most ``width`` characters (a long group goes on as ``group=...`` again,
+    so every line fits an 80-column terminal and is still a valid override)."""
+    lines, cur = [], []
+    for o in options:
+        if cur and len(group) + 1 + len("|".join([*cur, o])) > width:
+            lines.append(f"{group}=" + "|".join(cur))
+            cur = []
+        cur.append(o)
+    return [*lines, f"{group}=" + "|".join(cur)]
+
+
 def config_help(defaults: list[str] | None = None) -> str:
     """A command's ``--help`` epilog: every config group and its options, read from conf/ now."""
-    lines = [f"{g}=" + "|".join(f"{o}*" if o == d else o for o in options) for g, options, d in config_groups(defaults)]
+    lines = [line for g, options, d in config_groups(defaults)
+             for line in _group_lines(g, [f"{o}*" if o == d else o for o in options])]
     return ("Config groups (GROUP=OPTION; * marks the default; --cfg prints the result):\n\n" + "\n".join(lines)
             + "\n\nRegistered names (KEY=NAME, from the registries: i2sl.config.registries):\n\n" + choices_help())
 

@@ -62,6 +62,7 @@ class EkfController(ReadingsController):
     """Per follower and agent, Li et al.'s relative EKF; the estimates feed the configured expert."""
 
     name = "ekf"
+    messages = True  # reads the 12-channel readings (i2sl.workflow.deployment.replay.reads_messages)
 
     def __init__(self, cfg: FlockingConfig, radio: RadioModel, params: RelativeEkfParams, history: int = 5,
                  dt_s: float = 0.1, converged_sigma_m: float = 0.5) -> None:

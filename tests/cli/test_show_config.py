@@ -58,11 +58,13 @@ def test_help_lists_every_group_and_its_options(command) -> None:
     res = _invoke(command, "--help")
     assert res.exit_code == 0
     text = " ".join(res.output.split()).split("Config groups", 1)[1]  # the epilog
-    assert "sensor=csi|ideal|miluv|miluv_anchor|paper*|realistic|realistic_v1|spec|uwb" in text
+    assert "sensor=csi|ideal|miluv|miluv_anchor|paper*|realistic|realistic_v1|spec" in text  # a long group: two lines
+    assert "sensor=uwb|uwb_cf|uwb_twr" in text
     for group in (d for d in CONF_DIR.iterdir() if d.is_dir() and any(d.glob("*.yaml"))):
-        line = next(w for w in text.split() if w.startswith(f"{group.name}="))
-        assert sorted(o.rstrip("*") for o in line.split("=", 1)[1].split("|")) == sorted(
-            p.stem for p in group.glob("*.yaml")), line
+        lines = [w for w in text.split() if w.startswith(f"{group.name}=")]
+        assert lines and all(len(w) <= 72 for w in lines)
+        got = [o.rstrip("*") for w in lines for o in w.split("=", 1)[1].split("|")]
+        assert sorted(got) == sorted(p.stem for p in group.glob("*.yaml")), lines
     experiment = next(w for w in text.split() if w.startswith("experiment="))
     assert ("collect*" if command == "collect" else "zigzag*") in experiment.split("=", 1)[1].split("|")
 
@@ -72,7 +74,7 @@ def test_help_reads_conf_at_runtime(tmp_path, monkeypatch) -> None:
     shutil.copytree(CONF_DIR, conf)
     (conf / "sensor" / "lossy.yaml").write_text("path_loss_exp: 3.0\n")
     monkeypatch.setattr(compose, "CONF_DIR", conf)
-    assert "sensor=csi|ideal|lossy|miluv|miluv_anchor|paper*|realistic|realistic_v1|spec|uwb" in config_help()
+    assert "sensor=csi|ideal|lossy|miluv|miluv_anchor|paper*|realistic|realistic_v1" in config_help()
 
 
 @pytest.mark.parametrize("defaults", [[], ["experiment=collect"]])
