@@ -60,12 +60,21 @@ class TrainResult:
 
 
 def fit_normalisation(net: I2SLNet, leader: torch.Tensor, neighbours: torch.Tensor) -> None:
-    """Per-channel mean/std of the encoded training inputs (received readings only)."""
+    """Per-channel mean/std of the encoded training inputs: the radio channels over received readings
+    only, the 8 message and own-state channels (``layout.messages``) over every reading.
+
+    A lost reading's message reads 0 (i2sl.contracts.readings); over received readings alone a
+    height of about 1 m with millimetres of spread would put a lost one some 300 standard
+    deviations out, in every window that holds one lost step. Over every reading the lost value
+    is part of the spread, as it is part of what the network sees.
+    """
     enc = torch.cat([encode(leader, net.layout), encode(neighbours.reshape(-1, leader.shape[-1]), net.layout)])
     v = net.layout.valid_index
     got = enc[:, v] > 0.5
     sample = enc[got] if got.any() else enc
     mean, std = sample.mean(dim=0), sample.std(dim=0)
+    if net.layout.messages:  # the state channels follow the valid flag
+        mean[v + 1:], std[v + 1:] = enc[:, v + 1:].mean(dim=0), enc[:, v + 1:].std(dim=0)
     # a channel that never varied in training (e.g. elevation when every quad flew at 45 m) is
     # left unscaled: dividing by its ~0 spread would blow up the first different value in flight
     flat = ~(std > 1e-3)
