@@ -13,7 +13,7 @@ import numpy as np
 
 from i2sl.artefacts.layout import C_HEADER, C_LIBRARY
 from i2sl.artefacts.runner import ExportedRunner
-from i2sl.contracts.readings import ReadingWindow
+from i2sl.contracts.readings import ReadingWindow, channel_count, refuse_channels
 from i2sl.errors import UserError
 
 
@@ -38,8 +38,13 @@ class CController(ExportedRunner):
             self.history, self.slots = int(d["I2SL_HISTORY"]), int(d["I2SL_SLOTS"])
             self.vmax_ms, self.floor_dbm = float(d["I2SL_VMAX_MS"].rstrip("f")), float(d["I2SL_FLOOR_DBM"].rstrip("f"))
             self.followers = int(d["I2SL_TRAINED_FOLLOWERS"])
+            self.raw_channels = int(d["I2SL_CHANNELS"])  # 4, or 12 with the messages
         except KeyError as exc:
             raise UserError(f"{header}: no {exc} (export it again: `i2sl export format=c`)") from None
+        if self.raw_channels not in (channel_count(False), channel_count(True)):
+            raise UserError(f"{header}: I2SL_CHANNELS {self.raw_channels}, not 4 or 12 (export it again)")
+        self.messages = self.raw_channels == channel_count(True)
+        self.source = str(header)
         self.kind = "paper" if "I2SL_KIND_PAPER" in d else "set"
         self.baked_vmax_ms = self.vmax_ms  # the bound is in the code
 
@@ -60,8 +65,16 @@ class CController(ExportedRunner):
         return self.slots - 1
 
     def decide(self, slots: np.ndarray) -> np.ndarray:
-        """(B, 3) float32 commands [m/s] of (B, 1 + K, H, 4) slot windows (slot 0 the leader)."""
+        """(B, 3) float32 commands [m/s] of (B, 1 + K, H, C) slot windows (slot 0 the leader).
+
+        The shape is checked before the C code reads the memory: C is the header's I2SL_CHANNELS.
+        """
         r = np.ascontiguousarray(slots, dtype=np.float32)
+        if r.shape[-1] != self.raw_channels:
+            raise UserError(refuse_channels(self.source, self.messages))
+        if r.ndim != 4 or r.shape[2] != self.history:
+            raise UserError(f"windows of shape {r.shape}: the C controller takes (B, 1 + K, {self.history}, "
+                            f"{self.raw_channels})")
         b, s = r.shape[0], r.shape[1]
         if s > self.slots:
             raise UserError(f"{s - 1} neighbour slots: the C controller was exported for at most {self.slots - 1}")

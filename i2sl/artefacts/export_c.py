@@ -6,7 +6,9 @@ changes, nothing beyond ``<math.h>`` and ``<stdint.h>``. One documented entry po
 leader, then the other followers or the k strongest) and writes its bounded setpoint; it computes
 what :mod:`i2sl.artefacts.onboard` computes (lost or non-finite readings replaced by the lost value,
 cos/sin encoding, standardisation, F1, F2, the pooling over the received neighbours, the vmax
-bound). ``i2sl_decide_batch`` loops it over many followers (the host-side check and
+bound). ``I2SL_CHANNELS`` is 4, or 12 for a model trained with ``sensor.messages`` (the
+neighbour's message and the follower's own state: :mod:`i2sl.contracts.readings`); the code of a
+4-channel model is what it was before the messages existed, byte for byte. ``i2sl_decide_batch`` loops it over many followers (the host-side check and
 ``controller=c``).
 """
 
@@ -23,6 +25,7 @@ import numpy as np
 from i2sl.artefacts.export_format import ExportFormat, ExportRequest, net_facts
 from i2sl.artefacts.layout import C_HEADER, C_LIBRARY, C_SOURCE, c_dir
 from i2sl.atomic import write_text_atomic
+from i2sl.contracts.readings import OWN
 from i2sl.errors import UserError
 
 CFLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic")
@@ -66,6 +69,50 @@ def _mlp_call(prefix: str, dims: list[tuple[int, int]], x: str, y: str) -> str:
     return "\n".join(lines)
 
 
+# The header's description of the channels: the 4 link channels, and with the messages the 8 after them.
+LINK_DOC = """ * 1 azimuth [rad, world frame], 2 elevation [rad], 3 valid (1 received, 0 lost). A lost or
+ * non-finite reading is replaced by the lost value (RSS {floor:g} dBm, zero angles)."""
+MESSAGES_DOC = """ * 1 azimuth [rad, world frame; 0 for a range-only radio], 2 elevation [rad], 3 valid (1 received,
+ * 0 lost); 4..7 the neighbour's message (vx [m/s], vy [m/s], yaw rate [rad/s], height [m]);
+ * 8..11 the follower's own state (vx [m/s], vy [m/s], yaw rate [rad/s], height [m]), the same in
+ * every slot. A reading whose channels 0..7 are not all finite, or not valid, is replaced by the
+ * lost value (RSS {floor:g} dBm, zero angles and message); channels 8..11 are kept, a non-finite
+ * one reads 0 (sensor.messages, i2sl.contracts.readings)."""
+
+
+def _encode_fn(net: object) -> str:
+    """The C function ``encode``: one raw reading into its standardised encoding (i2sl.policy.features)."""
+    sincos = net.encoding == "sincos"
+    link = ("""    e[0] = r[0]; e[1] = cosf(r[1]); e[2] = sinf(r[1]); e[3] = r[2]; e[4] = r[3];""" if sincos
+            else """    e[0] = r[0]; e[1] = r[1]; e[2] = r[2]; e[3] = r[3];""")
+    if not net.messages:
+        return f"""/* The standardised encoding of one reading; returns 1 if it was received and finite. */
+static int encode(const float raw[4], float e[I2SL_ENC]) {{
+    const float *r = raw;
+    int ok = isfinite(raw[0]) && isfinite(raw[1]) && isfinite(raw[2]) && isfinite(raw[3]) && raw[3] > 0.5f;
+    int t;
+    if (!ok) r = LOST;
+{link}
+    for (t = 0; t < I2SL_ENC; ++t) e[t] = (e[t] - MEAN[t]) / STD[t];
+    return ok;
+}}"""
+    first = 5 if sincos else 4  # the encoded index of the message's first channel
+    return f"""/* The standardised encoding of one reading; returns 1 if it was received and finite. Channels
+ * 0..7 decide and are replaced by LOST when it was not; the own state 8..11 is kept (0 if not finite). */
+static int encode(const float raw[I2SL_CHANNELS], float e[I2SL_ENC]) {{
+    const float *r = raw;
+    int ok = raw[3] > 0.5f;
+    int t;
+    for (t = 0; t < {OWN.start}; ++t) ok = ok && isfinite(raw[t]);
+    if (!ok) r = LOST;
+{link}
+    for (t = 0; t < 4; ++t) e[{first} + t] = r[4 + t];
+    for (t = 0; t < 4; ++t) e[{first + 4} + t] = isfinite(raw[{OWN.start} + t]) ? raw[{OWN.start} + t] : 0.0f;
+    for (t = 0; t < I2SL_ENC; ++t) e[t] = (e[t] - MEAN[t]) / STD[t];
+    return ok;
+}}"""
+
+
 def c_sources(net: object, *, source_sha256: str, radio: str, slots: int | None = None) -> tuple[str, str]:
     """``(header, source)`` of the controller (an :class:`i2sl.artefacts.onboard.OnboardNet`).
 
@@ -93,8 +140,7 @@ def c_sources(net: object, *, source_sha256: str, radio: str, slots: int | None 
  * docs/onboard.md). Slot 0 is the leader; slots 1..neighbours are the
  * other followers (ascending id) or the k strongest, never the follower itself. h = 0 is the
  * oldest of I2SL_HISTORY states, h = I2SL_HISTORY - 1 the newest. Channels: 0 RSS [dBm],
- * 1 azimuth [rad, world frame], 2 elevation [rad], 3 valid (1 received, 0 lost). A lost or
- * non-finite reading is replaced by the lost value (RSS {net.floor_dbm:g} dBm, zero angles).
+{(MESSAGES_DOC if net.messages else LINK_DOC).format(floor=net.floor_dbm)}
  * Units out: command[3] = (vx, vy, vz) [m/s], norm bounded by I2SL_VMAX_MS.
  * C99, no heap, no mutable globals; needs only <math.h> and <stdint.h>.
  */
@@ -105,7 +151,7 @@ def c_sources(net: object, *, source_sha256: str, radio: str, slots: int | None 
 
 #define I2SL_HISTORY {h}
 #define I2SL_SLOTS {k_max + 1}
-#define I2SL_CHANNELS 4
+#define I2SL_CHANNELS {net.raw_channels}
 #define I2SL_VMAX_MS {_literal(float(net.vmax_ms))}
 #define I2SL_FLOOR_DBM {_literal(float(net.floor_dbm))} /* RSS of a lost reading: the sensor sensitivity it was trained with */
 #define I2SL_TRAINED_FOLLOWERS {net.followers}
@@ -117,17 +163,18 @@ def c_sources(net: object, *, source_sha256: str, radio: str, slots: int | None 
  * (command is then zero). */
 int i2sl_decide(const float *readings, int32_t neighbours, float command[3]);
 
-/* i2sl_decide for batch followers: readings (batch, 1 + neighbours, I2SL_HISTORY, 4) contiguous,
+/* i2sl_decide for batch followers: readings (batch, 1 + neighbours, I2SL_HISTORY, {net.raw_channels}) contiguous,
  * commands (batch, 3). Returns the number of decisions that failed. */
 int32_t i2sl_decide_batch(const float *readings, int32_t batch, int32_t neighbours, float *commands);
 
 #endif
 """
     mean, std = _floats(net.mean), _floats(net.std)
-    lost = _floats(np.array([net.floor_dbm, 0.0, 0.0, 0.0], np.float32))
-    sincos = net.encoding == "sincos"
-    encode = ("""    e[0] = r[0]; e[1] = cosf(r[1]); e[2] = sinf(r[1]); e[3] = r[2]; e[4] = r[3];""" if sincos
-              else """    e[0] = r[0]; e[1] = r[1]; e[2] = r[2]; e[3] = r[3];""")
+    # the hidden layers alternate between two buffers; one hidden layer uses only the first
+    buffers = ("    float buf0[I2SL_WIDTH], buf1[I2SL_WIDTH];\n" if max(len(d1), len(d2)) > 2
+               else "    float buf0[I2SL_WIDTH];\n")
+    cleared = OWN.start if net.messages else 4  # the channels a lost reading clears
+    lost = _floats(np.array([net.floor_dbm] + [0.0] * (cleared - 1), np.float32))
     if net.kind == "set":
         outputs = net.outputs
         body = f"""    float per[{outputs}];
@@ -180,7 +227,7 @@ static const float MEAN[I2SL_ENC] = {{
 static const float STD[I2SL_ENC] = {{
 {std}
 }};
-static const float LOST[4] = {{
+static const float LOST[{cleared}] = {{
 {lost}
 }};
 
@@ -205,16 +252,7 @@ static void dense(const float *x, int n_in, const float *w, const float *b, int 
     }}
 }}
 
-/* The standardised encoding of one reading; returns 1 if it was received and finite. */
-static int encode(const float raw[4], float e[I2SL_ENC]) {{
-    const float *r = raw;
-    int ok = isfinite(raw[0]) && isfinite(raw[1]) && isfinite(raw[2]) && isfinite(raw[3]) && raw[3] > 0.5f;
-    int t;
-    if (!ok) r = LOST;
-{encode}
-    for (t = 0; t < I2SL_ENC; ++t) e[t] = (e[t] - MEAN[t]) / STD[t];
-    return ok;
-}}
+{_encode_fn(net)}
 
 /* The encoded window of one slot, state-major (H, C); returns 1 if its newest reading arrived. */
 static int window(const float *slot, float x[I2SL_HISTORY * I2SL_ENC]) {{
@@ -225,8 +263,7 @@ static int window(const float *slot, float x[I2SL_HISTORY * I2SL_ENC]) {{
 
 int i2sl_decide(const float *readings, int32_t neighbours, float command[3]) {{
     float x[{max(d_f2, d1[0][0])}];
-    float buf0[I2SL_WIDTH], buf1[I2SL_WIDTH];
-    float mig[3], rey[3], norm, scale;
+{buffers}    float mig[3], rey[3], norm, scale;
 {decls}    int t;
     command[0] = command[1] = command[2] = 0.0f;
     if ({check_k}) return -1;

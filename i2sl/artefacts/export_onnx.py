@@ -3,12 +3,15 @@
 The graph is built node by node from the controller file's arrays (no torch exporter), and
 computes what the numpy runner (:mod:`i2sl.artefacts.onboard`) computes, in float32:
 
-- inputs ``leader`` (B, H, 4) and ``neighbours`` (B, K, H, 4): one follower's raw reading window
+- inputs ``leader`` (B, H, C) and ``neighbours`` (B, K, H, C): one follower's raw reading window
   per row, in the runner's layout and units (channels RSS [dBm], azimuth [rad], elevation [rad],
-  valid 1/0; h = H-1 the newest; ``neighbours`` the other followers, or the k strongest, never
-  the follower itself). B and K are dynamic (K is fixed for a ``paper`` network);
-- lost or non-finite readings replaced by the lost value (sensitivity floor, zero angles), angles
-  encoded as cos/sin where the model was trained so, every channel standardised;
+  valid 1/0, and with ``sensor.messages`` (C = 12) the neighbour's message and the follower's own
+  state, :mod:`i2sl.contracts.readings`; h = H-1 the newest; ``neighbours`` the other followers,
+  or the k strongest, never the follower itself). B and K are dynamic (K is fixed for a ``paper``
+  network), C is the model's (4 or 12);
+- lost or non-finite readings replaced by the lost value (sensitivity floor, zero angles and
+  messages; the own state kept, a non-finite own value read as 0), angles encoded as cos/sin
+  where the model was trained so, every channel standardised;
 - F1 on the leader's window; F2 on each neighbour's window (``set``: pooled over the neighbours
   whose newest reading arrived: the mean of the first 3 outputs, plus under ``split`` /
   ``mean+sum`` the sum of the last 3; ``paper``: one network over the time-major concatenation);
@@ -30,6 +33,7 @@ import numpy as np
 
 from i2sl.artefacts.export_format import ExportFormat, ExportRequest, net_facts
 from i2sl.artefacts.layout import onnx_path
+from i2sl.contracts.readings import OWN, channel_names
 from i2sl.errors import UserError
 
 OPSET = 18  # Reduce* take their axes as an input from opset 18 on
@@ -91,7 +95,9 @@ def _mlp(g: _Graph, x: str, layers: list[tuple[np.ndarray, np.ndarray]], act: st
 
 
 def _encode(g: _Graph, r: str, net: object) -> tuple[str, str]:
-    """Standardised encoding (..., C) of raw readings ``r`` (..., 4) and (...,) float 1/0 ok."""
+    """Standardised encoding (..., C) of raw readings ``r`` (..., 4 or 12) and (...,) float 1/0 ok."""
+    if net.messages:
+        return _encode_messages(g, r, net)
     finite = g.op("Not", g.op("Or", g.op("IsNaN", r), g.op("IsInf", r)))  # (..., 4) bool
     valid = g.op("Greater", g.op("Gather", r, g.const(3, "valid_ch", np.int64), axis=-1), g.const(0.5))
     ok = g.op("And", g.op("Cast", g.op("ReduceMin", g.op("Cast", finite, to=g.tp.INT32),
@@ -107,14 +113,38 @@ def _encode(g: _Graph, r: str, net: object) -> tuple[str, str]:
     return enc, g.op("Cast", ok, to=g.tp.FLOAT)
 
 
+def _encode_messages(g: _Graph, r: str, net: object) -> tuple[str, str]:
+    """:func:`_encode` of 12-channel readings: the link and message channels (0..7) decide and are
+    cleared when lost, the own state (8..11) stays, a non-finite own value reads 0 (features.sanitize)."""
+    ax = g.const([-1], "ax", np.int64)
+    cut = lambda a, b: g.op("Slice", r, g.const([a], "s", np.int64), g.const([b], "s", np.int64), ax)  # noqa: E731
+    link, own = cut(0, OWN.start), cut(OWN.start, OWN.stop)  # (..., 8), (..., 4)
+    finite = g.op("Not", g.op("Or", g.op("IsNaN", link), g.op("IsInf", link)))  # (..., 8) bool
+    valid = g.op("Greater", g.op("Gather", r, g.const(3, "valid_ch", np.int64), axis=-1), g.const(0.5))
+    ok = g.op("And", g.op("Cast", g.op("ReduceMin", g.op("Cast", finite, to=g.tp.INT32), ax, keepdims=0),
+                          to=g.tp.BOOL), valid)
+    lost = g.const([net.floor_dbm] + [0.0] * (OWN.start - 1), "lost")
+    clean = g.op("Where", g.op("Unsqueeze", ok, ax), link, lost)  # (..., 8)
+    own = g.op("Where", g.op("Or", g.op("IsNaN", own), g.op("IsInf", own)), g.const([0.0]), own)  # (..., 4)
+    if net.encoding == "sincos":
+        ch = [g.op("Gather", clean, g.const([c], "ch", np.int64), axis=-1) for c in range(4)]
+        msg = g.op("Slice", clean, g.const([4], "s", np.int64), g.const([OWN.start], "s", np.int64), ax)
+        enc = g.op("Concat", ch[0], g.op("Cos", ch[1]), g.op("Sin", ch[1]), ch[2], ch[3], msg, own, axis=-1)
+    else:
+        enc = g.op("Concat", clean, own, axis=-1)
+    enc = g.op("Div", g.op("Sub", enc, g.const(net.mean, "mean")), g.const(net.std, "std"))
+    return enc, g.op("Cast", ok, to=g.tp.FLOAT)
+
+
 def onnx_model(net: object, meta: dict, *, source_sha256: str, radio: str) -> object:
     """The ONNX ModelProto of a loaded controller (:class:`i2sl.artefacts.onboard.OnboardNet`)."""
     onnx, tp, helper, _ = _onnx()
     g = _Graph()
     h, c = net.history, net.channels
     k_dim = "neighbours" if net.kind == "set" else net.followers - 1
-    lead_in = helper.make_tensor_value_info("leader", tp.FLOAT, ["batch", h, 4])
-    nb_in = helper.make_tensor_value_info("neighbours", tp.FLOAT, ["batch", k_dim, h, 4])
+    raw = net.raw_channels  # 4, or 12 with the messages
+    lead_in = helper.make_tensor_value_info("leader", tp.FLOAT, ["batch", h, raw])
+    nb_in = helper.make_tensor_value_info("neighbours", tp.FLOAT, ["batch", k_dim, h, raw])
     enc_lead, _ = _encode(g, "leader", net)  # (B, H, C)
     enc_nb, ok_nb = _encode(g, "neighbours", net)  # (B, K, H, C), (B, K, H)
     flat_lead = g.op("Reshape", enc_lead, g.const([0, h * c], "shape", np.int64))  # (B, H C)
@@ -150,7 +180,7 @@ def onnx_model(net: object, meta: dict, *, source_sha256: str, radio: str) -> ob
                               producer_name="i2sl", doc_string=__doc__.splitlines()[0])
     model.ir_version = 8  # readable by every ONNX Runtime since 1.14
     props = {"format": FORMAT, "kind": net.kind, "pooling": net.pooling, "history": str(h),
-             "encoding": net.encoding, "channels": "rss_dbm,azimuth_rad,elevation_rad,valid",
+             "encoding": net.encoding, "channels": ",".join(channel_names(net.messages)),
              "trained_followers": str(net.followers), "floor_dbm": repr(float(net.floor_dbm)),
              "radio": radio, "vmax_ms": repr(float(net.vmax_ms)),
              "source_controller_sha256": source_sha256, "source": json.dumps(meta.get("source", {}), sort_keys=True)}

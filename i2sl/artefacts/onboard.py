@@ -2,7 +2,9 @@
 
 It computes exactly what :class:`i2sl.policy.controller.LearnedController` computes (paper eq.
 11-13 and the norm bound of eq. 5), in float32: lost or non-finite readings are replaced by the
-lost value (sensitivity floor, zero angles), angles optionally encoded as cos/sin, every channel
+lost value (sensitivity floor, zero angles; with ``sensor.messages`` the neighbour's message
+cleared to 0 too, the follower's own state kept, a non-finite own value read as 0:
+:func:`i2sl.policy.features.sanitize`), angles optionally encoded as cos/sin, every channel
 standardised with the training statistics, F1 on the leader's window, F2 on each neighbour's
 window (``set``: one shared network, mean over the neighbours whose newest reading arrived, or
 under ``model.pooling=split`` / ``mean+sum`` the mean of its first 3 outputs plus the sum of its
@@ -27,10 +29,11 @@ import numpy as np
 from i2sl.artefacts.controller_file import load_controller_file
 from i2sl.artefacts.onboard_plans import FollowerPlan, Scratch, SetPlan, SetScratch, activation
 from i2sl.artefacts.runner import ExportedRunner
-from i2sl.contracts.readings import AZ, EL, RSS, VALID, ReadingWindow, neighbour_index
+from i2sl.contracts.readings import (AZ, EL, MESSAGE, OWN, RSS, STATE_CHANNELS, VALID, ReadingWindow, channel_count,
+                                     neighbour_index, refuse_channels)
 from i2sl.errors import UserError
 
-CHANNELS = {"raw": 4, "sincos": 5}  # encoded channels per reading (i2sl.policy.features)
+LINK_CHANNELS = {"raw": 4, "sincos": 5}  # encoded link channels per reading (i2sl.policy.features)
 
 
 class OnboardNet:
@@ -38,7 +41,9 @@ class OnboardNet:
 
     Attributes:
         kind: "set" or "paper".
-        history, channels: window length H and encoded channels C.
+        history, channels: window length H and encoded channels per reading.
+        messages: readings carry the 8 message and own-state channels (``sensor.messages``).
+        raw_channels: channels of a raw reading (4, or 12 with ``messages``).
         followers: swarm size the model was trained for (binding for ``paper``).
         floor_dbm: RSS of a lost reading [dBm].
         vmax_ms: the command bound recorded at export [m/s].
@@ -56,7 +61,10 @@ class OnboardNet:
             self.activation = activation(self.activation_name)
             self.layers = int(model["layers"])
             self.vmax_ms = float(meta["vmax_ms"])
-            self.channels = CHANNELS[self.encoding]
+            self.messages = bool(layout.get("messages", False))  # absent from the files of older models
+            self.link = LINK_CHANNELS[self.encoding]  # encoded link channels
+            self.channels = self.link + (len(STATE_CHANNELS) if self.messages else 0)
+            self.raw_channels = channel_count(self.messages)
             self.pooling = str(model.get("pooling", "mean"))
             self.mean, self.std = arrays["mean"], arrays["std"]
             self.f1 = [(arrays[f"f1.w{i}"], arrays[f"f1.b{i}"]) for i in range(self.layers + 1)]
@@ -85,7 +93,10 @@ class OnboardNet:
                 raise UserError(f"{source}: {name} ends with {d} outputs, expected {want}")
         if self.mean.shape != (self.channels,) or self.std.shape != (self.channels,):
             raise UserError(f"{source}: normalisation has shape {self.mean.shape}, expected ({self.channels},)")
-        self.lost = np.zeros(self.channels, np.float32)  # encoded lost reading (before standardisation)
+        self.source = source
+        # a lost reading clears the encoded link and message channels (the first `cleared`), never the own state
+        self.cleared = self.link + (MESSAGE.stop - MESSAGE.start if self.messages else 0)
+        self.lost = np.zeros(self.cleared, np.float32)  # those channels of a lost reading (before standardisation)
         self.lost[RSS] = self.floor_dbm
         if self.encoding == "sincos":
             self.lost[1] = 1.0  # cos 0
@@ -125,9 +136,14 @@ class OnboardNet:
 
     # -- the generic path (paper model, and the reference of the fast one) -------------------------
 
+    def check_channels(self, readings: np.ndarray) -> None:
+        """Refuse raw readings (..., C) whose channel count is not the model's (one line)."""
+        if readings.shape[-1] != self.raw_channels:
+            raise UserError(refuse_channels(self.source, self.messages))
+
     def _encode(self, r: np.ndarray, out: np.ndarray) -> np.ndarray:
-        """Standardised encoding ``out`` (..., C) of raw readings ``r`` (..., 4); returns (...,) ok."""
-        ok = np.isfinite(r).all(axis=-1)
+        """Standardised encoding ``out`` (..., C) of raw readings ``r`` (..., 4 or 12); returns (...,) ok."""
+        ok = np.isfinite(r[..., :OWN.start]).all(axis=-1)  # the link and message channels decide
         ok &= r[..., VALID] > 0.5
         with np.errstate(invalid="ignore"):
             if self.encoding == "sincos":
@@ -137,8 +153,12 @@ class OnboardNet:
                 out[..., 3] = r[..., EL]
                 out[..., 4] = r[..., VALID]
             else:
-                out[...] = r
-        np.copyto(out, self.lost, where=~ok[..., None])
+                out[..., :VALID + 1] = r[..., :VALID + 1]
+            out[..., self.link:] = r[..., VALID + 1:]  # the message and own-state channels, as they are
+        np.copyto(out[..., :self.cleared], self.lost, where=~ok[..., None])
+        if self.messages:  # the own state survives a lost reading; a non-finite value reads 0
+            own = out[..., self.cleared:]
+            np.copyto(own, np.float32(0.0), where=~np.isfinite(own))
         out -= self.mean
         out /= self.std
         return ok
@@ -150,6 +170,8 @@ class OnboardNet:
         if s is None:
             s = self._scratch[key] = Scratch(self, b, k)
         h, c = self.history, self.channels
+        self.check_channels(leader)
+        self.check_channels(neighbours)
         self._encode(leader, s.enc_lead)
         ok = self._encode(neighbours, s.enc_nb)  # (B, K, H)
         mig = self._mlp(s.enc_lead.reshape(b, h * c), self.f1, s.h1)
@@ -172,7 +194,8 @@ class OnboardNet:
         """(3, B) bounded commands (a scratch buffer) of feature-major raw windows.
 
         Args:
-            rt: (4, H, S, B) readings, any strides: channel, state, agent slot (0 the leader), decision.
+            rt: (C, H, S, B) raw readings (C = 4 or 12), any strides: channel, state, agent slot (0 the
+                leader), decision.
             vmax_ms: the bound (default: the one recorded at export) [m/s].
             keep: (S - 1, B) float32 1/0, slots that may count as neighbours (0 for a follower's own
                 slot: its reading of itself is never a neighbour); None: all.
@@ -184,16 +207,20 @@ class OnboardNet:
         sc = self._scratch.get(key)
         if sc is None:
             sc = self._scratch[key] = SetScratch(plan, s, b, h)
-        raw = sc.raw  # (4, H, S, B)
+        raw = sc.raw  # (C, H, S, B)
         raw[...] = rt
         ok, fin = sc.ok, sc.fin
         np.isfinite(raw[0], out=ok)
-        for c in (1, 2, 3):
+        for c in range(1, len(plan.lost)):  # the link (and message) channels decide
             ok &= np.isfinite(raw[c], out=fin)
         ok &= np.greater(raw[VALID], 0.5, out=fin)
         np.logical_not(ok, out=sc.bad)
         for c, v in enumerate(plan.lost):  # lost or non-finite: the lost reading (i2sl.policy.features.sanitize)
             np.copyto(raw[c], v, where=sc.bad)
+        for c in range(len(plan.lost), raw.shape[0]):  # the own state stays; a non-finite value reads 0
+            np.isfinite(raw[c], out=fin)
+            np.logical_not(fin, out=fin)
+            np.copyto(raw[c], np.float32(0.0), where=fin)
         if plan.sincos:
             np.sin(raw[AZ], out=sc.sin)
             np.cos(raw[AZ], out=raw[AZ])
@@ -232,8 +259,8 @@ class OnboardNet:
         """(migration (B, 3), reynolds (B, 3)) [m/s] from raw readings, as I2SLNet.forward.
 
         Args:
-            leader: (B, H, 4) readings of the leader.
-            neighbours: (B, K, H, 4) readings of the other followers (ascending id).
+            leader: (B, H, C) readings of the leader (C = 4, or 12 with messages).
+            neighbours: (B, K, H, C) readings of the other followers (ascending id).
 
         The returned arrays may be scratch buffers, overwritten by the next call of the same shape.
         """
@@ -255,15 +282,18 @@ class OnboardNet:
         """
         if self.kind != "set":
             return self._bound(*self.heads(leader, neighbours), vmax_ms)
+        self.check_channels(leader)
+        self.check_channels(neighbours)
         r = np.concatenate([leader[None], np.moveaxis(neighbours, 1, 0)]).astype(np.float32, copy=False)
         return self.decide_slots(r, vmax_ms)
 
     def decide_slots(self, r: np.ndarray, vmax_ms: float | None = None, chunk: int = 2048,
                      threads: int = 1) -> np.ndarray:
-        """(B, 3) float32 commands of slot-major windows ``r`` (S, B, H, 4) (set model), slot 0 the leader.
+        """(B, 3) float32 commands of slot-major windows ``r`` (S, B, H, C) (set model), slot 0 the leader.
 
         The batch is cut into chunks of ``chunk`` rows (cache-sized), spread over ``threads`` threads.
         """
+        self.check_channels(r)
         b = r.shape[1]
         out = np.empty((b, 3), np.float32)
 
@@ -281,7 +311,7 @@ class OnboardNet:
         return out
 
     def slot_index(self, followers: int, own: int) -> tuple[np.ndarray, np.ndarray]:
-        """Index arrays picking follower ``own``'s slot-major window (S, 1, H, 4) out of its (H, N, 4) readings."""
+        """Index arrays picking follower ``own``'s slot-major window (S, 1, H, C) out of its (H, N, C) readings."""
         key = (followers, own)
         if key not in self._slots:
             agents = [0] + [j for j in range(1, followers + 1) if j != own + 1]  # leader, then ascending
@@ -289,21 +319,27 @@ class OnboardNet:
         return self._slots[key]
 
     def decide_follower(self, readings: np.ndarray, own: int, vmax_ms: float | None = None) -> tuple[float, float, float]:
-        """One follower's command [m/s] from its own readings (H, N, 4): what one drone computes (set model).
+        """One follower's command [m/s] from its own readings (H, N, C): what one drone computes (set model).
 
         ``own`` is its follower index (agent ``own + 1``). Equal to :meth:`decide` up to float32
         rounding; returns (vx, vy, vz) as Python floats.
         """
+        self.check_channels(readings)
         hi, ai = self.slot_index(readings.shape[1] - 1, own)
         key = ("f", threading.get_ident(), len(ai))
         p = self._scratch.get(key)
         if p is None:
             p = self._scratch[key] = FollowerPlan(self, len(ai))
         raw = p.raw
-        raw[...] = readings[hi[0], ai[:, 0]]  # (S, H, 4): the leader, then the other followers ascending
-        ok = np.isfinite(raw, out=p.fin).view(np.uint32)[..., 0] == 0x01010101  # (S, H) all channels finite
+        raw[...] = readings[hi[0], ai[:, 0]]  # (S, H, C): the leader, then the other followers ascending
+        if p.own is None:
+            ok = np.isfinite(raw, out=p.fin).view(np.uint32)[..., 0] == 0x01010101  # (S, H) all channels finite
+        else:  # the link and message channels decide; the own state stays, a non-finite value reads 0
+            fin = np.isfinite(raw, out=p.fin)
+            ok = fin[..., :OWN.start].all(axis=-1)
+            p.own[~fin[..., OWN]] = 0.0
         ok &= raw[..., VALID] > 0.5
-        raw[~ok] = p.lost
+        p.link[~ok] = p.lost
         if p.sincos:
             np.sin(p.az, out=p.sin)
             np.cos(p.az, out=p.az)
@@ -324,8 +360,8 @@ class OnboardNet:
 
 
 def slot_gather(followers: int) -> tuple[np.ndarray, np.ndarray]:
-    """(1, F) follower and (S, F) agent indices: ``readings[:, fi, :, ai]`` of an (E, F, H, N, 4)
-    window is its slot-major form (S, F, E, H, 4), slot 0 the leader, then the other followers."""
+    """(1, F) follower and (S, F) agent indices: ``readings[:, fi, :, ai]`` of an (E, F, H, N, C)
+    window is its slot-major form (S, F, E, H, C), slot 0 the leader, then the other followers."""
     agents = np.concatenate([np.zeros((followers, 1), int), neighbour_index(followers)], axis=1)  # (F, S)
     return np.arange(followers)[None, :], agents.T
 
@@ -347,6 +383,7 @@ class OnboardController(ExportedRunner):
         self.vmax = vmax_ms
         self.history = net.history
         self.kind, self.followers, self.floor_dbm = net.kind, net.followers, net.floor_dbm
+        self.messages, self.raw_channels, self.source = net.messages, net.raw_channels, net.source
         self.name = name
         self.chunk = chunk
         self._keep: dict[tuple[int, int], np.ndarray] = {}
@@ -358,13 +395,13 @@ class OnboardController(ExportedRunner):
 
     def decide_window(self, window: ReadingWindow) -> np.ndarray:
         """(E, F, 3) setpoints [m/s], finite and bounded by vmax whatever the readings hold."""
-        e, f, h, _, c = window.readings.shape  # (E, F, H, N, 4)
+        e, f, h, _, c = window.readings.shape  # (E, F, H, N, C)
         if self.net.kind != "set":
-            lead, nb = window.rows()  # (B, H, 4), (B, F-1, H, 4): the other followers ascending
+            lead, nb = window.rows()  # (B, H, C), (B, F-1, H, C): the other followers ascending
             return self.net.decide(lead, nb, self.vmax).reshape(e, f, 3).astype(np.float64)
         # set model: the window's agent axis is the slot axis as it comes (no gather); each
         # follower's own slot is masked out of the neighbour mean (it is never its own neighbour)
-        r = np.ascontiguousarray(window.readings, dtype=np.float32).reshape(e * f, h, -1, c)  # (B, H, N, 4)
+        r = np.ascontiguousarray(window.readings, dtype=np.float32).reshape(e * f, h, -1, c)  # (B, H, N, C)
         per = max(1, self.chunk // f) * f  # rows per chunk: whole worlds
         if window.ids is not None:  # the k strongest: slot 0 the leader, then k neighbours (no own slot)
             out = np.empty((e * f, 3))

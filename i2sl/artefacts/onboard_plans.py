@@ -10,7 +10,7 @@ from typing import Protocol
 
 import numpy as np
 
-from i2sl.contracts.readings import AZ, EL, RSS, VALID
+from i2sl.contracts.readings import AZ, EL, OWN, RSS, VALID
 
 
 class OnboardNet(Protocol):
@@ -23,6 +23,8 @@ class OnboardNet(Protocol):
     encoding: str  # "raw" or "sincos"
     history: int  # H
     channels: int  # encoded channels per reading
+    link: int  # encoded link channels (4 raw, 5 sincos); the message and own-state ones follow
+    raw_channels: int  # channels of a raw reading: 4, or 12 with the messages
     floor_dbm: float  # RSS of a lost reading [dBm]
     mean: np.ndarray  # (C,) training mean per channel
     std: np.ndarray  # (C,) training std per channel
@@ -57,16 +59,17 @@ def activation(name: str):  # noqa: ANN202 - in-place activation f(x, tmp) on fl
 def fold_first_layers(net: OnboardNet, state_major: bool) -> list[np.ndarray]:
     """F1's and F2's first layers with the standardisation and the bias folded in: (cols, n) float32 each.
 
-    The input columns are the raw window as it comes with the cosine written over the azimuth,
-    then the H sines, then a constant 1: ``state_major`` orders the raw part (h, channel) (one row
-    per window), otherwise (channel, h) (the feature-major fast path). (x - mean) / std @ W + b
-    = x @ (W / std) + (b - mean / std @ W) (computed in float64, rounded once).
+    The input columns are the raw window as it comes (4 or 12 channels) with the cosine written
+    over the azimuth, then the H sines, then a constant 1: ``state_major`` orders the raw part
+    (h, channel) (one row per window), otherwise (channel, h) (the feature-major fast path).
+    (x - mean) / std @ W + b = x @ (W / std) + (b - mean / std @ W) (computed in float64, rounded once).
     """
-    h, c = net.history, net.channels
+    h, c, raw = net.history, net.channels, net.raw_channels
     sincos = net.encoding == "sincos"
     raw_to_enc = [RSS, 1, 3, 4] if sincos else [RSS, AZ, EL, VALID]  # encoded channel of raw channel cc
-    pairs = [(hh, cc) for hh in range(h) for cc in range(4)] if state_major else \
-        [(hh, cc) for cc in range(4) for hh in range(h)]
+    raw_to_enc += [net.link + i for i in range(raw - 4)]  # the message and own-state channels, as they are
+    pairs = [(hh, cc) for hh in range(h) for cc in range(raw)] if state_major else \
+        [(hh, cc) for cc in range(raw) for hh in range(h)]
     src = [hh * c + raw_to_enc[cc] for hh, cc in pairs]  # the training feature of each column
     if sincos:
         src += [hh * c + 2 for hh in range(h)]  # sin az of each state
@@ -97,7 +100,7 @@ class SetPlan:
     """The set model rearranged for speed (built once at load; equal up to float32 rounding).
 
     The fast path works feature-major ("transposed"): column j of its input matrix X (cols, rows)
-    is one (slot, follower) window, row ``c H + h`` holds raw channel c of state h, then come H
+    is one (slot, follower) window, row ``c H + h`` holds raw channel c (of 4 or 12) of state h, then come H
     rows of sin az and one row of ones. Every elementwise step then runs over long contiguous
     rows. The raw channels are copied as they come, the cosine overwrites the azimuth in place,
     and the standardisation (affine) and the bias are folded into the first layer (in float64,
@@ -112,7 +115,9 @@ class SetPlan:
         t = lambda layers: [(np.ascontiguousarray(w.T), b[:, None].copy()) for w, b in layers]  # noqa: E731
         self.f1 = [(first[0], None)] + t(net.f1[1:])  # (n, in) weights, (n, 1) biases
         self.f2 = [(first[1], None)] + t(net.f2[1:])
-        self.lost = (float(net.floor_dbm), 0.0, 0.0, 0.0)  # a lost raw reading
+        self.raw_channels = net.raw_channels
+        # what a lost raw reading holds in the channels it clears: the link (and message) ones
+        self.lost = (float(net.floor_dbm),) + (0.0,) * (min(net.raw_channels, OWN.start) - 1)
 
 
 class SetScratch:
@@ -122,8 +127,9 @@ class SetScratch:
         f32 = np.float32
         self.x = np.empty((plan.rows, s * b), f32)
         self.x[-1] = 1.0  # the bias row
-        self.raw = self.x[:4 * h].reshape(4, h, s, b)  # a view: raw channel c of state h of every column
-        self.sin = self.x[4 * h:5 * h].reshape(h, s, b) if plan.sincos else None
+        c = plan.raw_channels
+        self.raw = self.x[:c * h].reshape(c, h, s, b)  # a view: raw channel c of state h of every column
+        self.sin = self.x[c * h:(c + 1) * h].reshape(h, s, b) if plan.sincos else None
         self.ok = np.empty((h, s, b), bool)
         self.bad = np.empty((h, s, b), bool)
         self.fin = np.empty((h, s, b), bool)
@@ -143,12 +149,12 @@ class FollowerPlan:
 
     F1 and F2 run side by side as one network of twice the width: the first layer is
     ``[W1 | W2]`` (standardisation and bias folded in as in :class:`SetPlan`, rows in the
-    row-major window order ``[H x (rss, cos az, el, valid)] [H x sin az] [1]``), the deeper layers
+    row-major window order ``[H x (rss, cos az, el, valid[, the 8 state channels])] [H x sin az] [1]``), the deeper layers
     are block-diagonal. Row 0 (the leader) keeps the F1 half, rows 1..K (the neighbours) the F2 half.
     """
 
     def __init__(self, net: OnboardNet, slots: int) -> None:
-        h, f32 = net.history, np.float32
+        h, c, f32 = net.history, net.raw_channels, np.float32
         self.sincos = net.encoding == "sincos"
         first = fold_first_layers(net, state_major=True)
         self.layers = [(np.hstack(first), None)]
@@ -158,8 +164,11 @@ class FollowerPlan:
             self.layers.append((blk, np.concatenate([b1, b2])))
         self.x = np.empty((slots, first[0].shape[0]), f32)
         self.x[:, -1] = 1.0
-        self.raw = self.x[:, :4 * h].reshape(slots, h, 4)
-        self.az, self.sin = self.x[:, 1:4 * h:4], self.x[:, 4 * h:5 * h]
-        self.fin = np.empty((slots, h, 4), bool)
+        self.raw = self.x[:, :c * h].reshape(slots, h, c)
+        self.az, self.sin = self.x[:, 1:c * h:c], self.x[:, c * h:(c + 1) * h]
+        self.fin = np.empty((slots, h, c), bool)
+        self.link = self.raw[..., :OWN.start]  # (S, H, 4 or 8) the channels a lost reading clears (a view)
+        self.own = self.raw[..., OWN] if c > OWN.start else None  # (S, H, 4) the own state, with messages
         self.bufs = [(np.empty((slots, w.shape[1]), f32), np.empty((slots, w.shape[1]), f32)) for w, _ in self.layers]
-        self.lost = np.array([net.floor_dbm, 0.0, 0.0, 0.0], f32)
+        self.lost = np.zeros(self.link.shape[-1], f32)  # a lost reading's link (and message) channels
+        self.lost[RSS] = net.floor_dbm

@@ -12,7 +12,7 @@ import numpy as np
 
 from i2sl.artefacts.export_onnx import FORMAT
 from i2sl.artefacts.runner import ExportedRunner
-from i2sl.contracts.readings import ReadingWindow
+from i2sl.contracts.readings import ReadingWindow, channel_count, channel_names, refuse_channels
 from i2sl.errors import UserError
 
 
@@ -44,6 +44,11 @@ class OnnxController(ExportedRunner):
         self.floor_dbm = float(self.meta["floor_dbm"])
         self.vmax_ms = float(self.meta["vmax_ms"])
         self.baked_vmax_ms = self.vmax_ms  # the bound is in the graph
+        self.raw_channels = len(self.meta.get("channels", ",".join(channel_names(False))).split(","))  # 4, or 12 with the messages
+        if self.raw_channels not in (channel_count(False), channel_count(True)):
+            raise UserError(f"{path}: records {self.raw_channels} reading channels, not 4 or 12 (export it again)")
+        self.messages = self.raw_channels == channel_count(True)
+        self.source = str(path)
 
     @classmethod
     def open(cls, path: Path, *, vmax_ms: float, name: str) -> OnnxController:
@@ -51,7 +56,9 @@ class OnnxController(ExportedRunner):
         return cls(path)
 
     def decide(self, leader: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
-        """(B, 3) float32 commands [m/s] of (B, H, 4) leader and (B, K, H, 4) neighbour windows."""
+        """(B, 3) float32 commands [m/s] of (B, H, C) leader and (B, K, H, C) neighbour windows."""
+        if leader.shape[-1] != self.raw_channels or neighbours.shape[-1] != self.raw_channels:
+            raise UserError(refuse_channels(self.source, self.messages))
         return self.session.run(["command"], {"leader": np.ascontiguousarray(leader, dtype=np.float32),
                                               "neighbours": np.ascontiguousarray(neighbours, dtype=np.float32)})[0]
 

@@ -2,10 +2,11 @@
 
 A runner opens its artefact (:meth:`ExportedRunner.open`: the format's own reader, which checks
 what the format records: the npz file its sha256), says what the model was exported for
-(``kind``, ``followers``, ``floor_dbm``, and ``baked_vmax_ms`` where the bound is in its code),
-and answers a batch of windows (:meth:`ExportedRunner.decide_window`). :meth:`ExportedRunner.load`
-refuses a missing artefact and one that does not fit this run (:func:`i2sl.artefacts.fit.refuse_unfit`);
-:meth:`ExportedRunner.command` checks the window and shapes the answer. Torch-free.
+(``kind``, ``followers``, ``floor_dbm``, ``messages``, and ``baked_vmax_ms`` where the bound is
+in its code), and answers a batch of windows (:meth:`ExportedRunner.decide_window`).
+:meth:`ExportedRunner.load` refuses a missing artefact and one that does not fit this run
+(:func:`i2sl.artefacts.fit.refuse_unfit`); :meth:`ExportedRunner.command` checks the window (its
+length and its reading channels: 4, or 12 with ``sensor.messages``) and shapes the answer. Torch-free.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 
 from i2sl.artefacts.fit import refuse_unfit
 from i2sl.contracts.controllers import ReadingsController
-from i2sl.contracts.readings import ReadingWindow
+from i2sl.contracts.readings import ReadingWindow, channel_count, refuse_channels
 from i2sl.errors import UserError
 
 
@@ -30,6 +31,9 @@ class ExportedRunner(ReadingsController):
     followers: int  # the swarm size it was trained for
     floor_dbm: float  # the sensor sensitivity it was trained with [dBm]
     baked_vmax_ms: float | None = None  # the command bound built into its code (ONNX, C) [m/s], or None
+    messages: bool = False  # it reads the 8 message and own-state channels (sensor.messages)
+    raw_channels: int = channel_count(False)  # channels per reading it takes: 4, or 12 with the messages
+    source: str = ""  # its artefact (named when readings of another channel count are refused)
 
     @classmethod
     def open(cls, path: Path, *, vmax_ms: float, name: str) -> Self:
@@ -50,12 +54,17 @@ class ExportedRunner(ReadingsController):
         e, f, h = window.readings.shape[:3]
         if h != self.history:
             raise ValueError(f"reading window has {h} states, the model needs {self.history}")
+        if window.channels != self.raw_channels:
+            raise UserError(refuse_channels(self.source or f"the {self.what}", self.messages))
         return np.asarray(self.decide_window(window)).reshape(e, f, 3).astype(np.float64, copy=False)
 
     @classmethod
     def load(cls, path: str | Path, *, vmax_ms: float, followers: int, floor_dbm: float, hint: str,
-             name: str | None = None) -> Self:
+             name: str | None = None, messages: bool | None = None) -> Self:
         """The runner of ``path``, refusing a missing artefact or one that cannot fly this swarm as configured.
+
+        ``messages`` is ``sensor.messages`` of this run (None: not checked here; :meth:`command`
+        still refuses readings of another channel count).
 
         Raises:
             UserError: a missing or damaged artefact (``hint`` says how to make it); a misfit
@@ -67,5 +76,6 @@ class ExportedRunner(ReadingsController):
             raise UserError(f"no {cls.what}: {missing} is missing (run `{hint}`)")
         ctrl = cls.open(path, vmax_ms=vmax_ms, name=name or cls.name)
         refuse_unfit(where, ctrl.kind, ctrl.followers, ctrl.floor_dbm, followers=followers, floor_dbm=floor_dbm,
-                     baked_vmax_ms=ctrl.baked_vmax_ms, vmax_ms=vmax_ms)
+                     baked_vmax_ms=ctrl.baked_vmax_ms, vmax_ms=vmax_ms, trained_messages=ctrl.messages,
+                     messages=messages)
         return ctrl

@@ -114,7 +114,8 @@ def _c(cfg: I2SLConfig, world: World, iteration: int) -> Controller:
 
 def _fit(cfg: I2SLConfig) -> dict:
     """What an exported runner is checked against (:meth:`i2sl.artefacts.runner.ExportedRunner.load`)."""
-    return {"vmax_ms": cfg.flocking.vmax_ms, "followers": cfg.swarm.followers, "floor_dbm": cfg.sensor.sensitivity_dbm}
+    return {"vmax_ms": cfg.flocking.vmax_ms, "followers": cfg.swarm.followers, "floor_dbm": cfg.sensor.sensitivity_dbm,
+            "messages": cfg.sensor.messages}
 
 
 def _custom(cfg: I2SLConfig, world: World, iteration: int) -> Controller:
