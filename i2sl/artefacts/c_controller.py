@@ -12,8 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from i2sl.artefacts.layout import C_HEADER, C_LIBRARY
-from i2sl.artefacts.runner import ExportedRunner
-from i2sl.contracts.readings import ReadingWindow, channel_count, refuse_channels
+from i2sl.artefacts.runner import ExportedRunner, check_channels
+from i2sl.contracts.readings import ReadingWindow, channel_count
 from i2sl.errors import UserError
 
 
@@ -70,8 +70,7 @@ class CController(ExportedRunner):
         The shape is checked before the C code reads the memory: C is the header's I2SL_CHANNELS.
         """
         r = np.ascontiguousarray(slots, dtype=np.float32)
-        if r.shape[-1] != self.raw_channels:
-            raise UserError(refuse_channels(self.source, self.messages))
+        check_channels(r, self.raw_channels, self.source, self.messages)
         if r.ndim != 4 or r.shape[2] != self.history:
             raise UserError(f"windows of shape {r.shape}: the C controller takes (B, 1 + K, {self.history}, "
                             f"{self.raw_channels})")

@@ -8,7 +8,8 @@ code and linker script in ``mcu_src/``:
 * ``minimal.elf``: the reset path, the controller and a ``main`` that calls ``i2sl_decide`` once
   (sections garbage-collected): the flash and static RAM a flight controller's firmware would add.
 * ``harness.elf``: the same controller behind a harness that QEMU's ``netduinoplus2`` board (an
-  STM32F405) runs with ARM semihosting: it reads recorded windows from ``in.bin``, and for each
+  STM32F405) runs with ARM semihosting: it reads recorded windows (4 channels per reading, or 12
+  for a model with ``sensor.messages``: ``I2SL_CHANNELS``) from ``in.bin``, and for each
   paints the stack, reads SysTick, decides, reads SysTick again and finds the deepest stack word
   written; commands, ticks and stack depth go to ``out.bin``.
 
@@ -156,7 +157,10 @@ class McuRun:
 
 
 def run_qemu(image: str | Path, slots: np.ndarray, work_dir: str | Path, *, timeout_s: float = 300.0) -> McuRun:
-    """Run the harness image on ``slots`` (B, 1 + K, H, 4) float32 windows, slot 0 the leader.
+    """Run the harness image on ``slots`` (B, 1 + K, H, C) float32 windows, slot 0 the leader.
+
+    C is the build's ``I2SL_CHANNELS`` (4, or 12 with the messages); the harness refuses (exit code
+    1) windows of another history or channel count.
 
     Raises:
         UserError: QEMU is missing, times out or exits non-zero, or its output is incomplete, or a
@@ -164,10 +168,12 @@ def run_qemu(image: str | Path, slots: np.ndarray, work_dir: str | Path, *, time
     """
     require_toolchain()
     r = np.ascontiguousarray(slots, dtype=np.float32)
-    b, s = r.shape[:2]
+    if r.ndim != 4:
+        raise UserError(f"windows of shape {r.shape}: the harness takes (B, 1 + K, H, C)")
+    b, s, h, c = r.shape
     work = Path(work_dir)
     work.mkdir(parents=True, exist_ok=True)
-    (work / "in.bin").write_bytes(np.array([b, s - 1], np.int32).tobytes() + r.tobytes())
+    (work / "in.bin").write_bytes(np.array([b, s - 1, h, c], np.int32).tobytes() + r.tobytes())
     (work / "out.bin").unlink(missing_ok=True)
     cmd = ["qemu-system-arm", *QEMU_ARGS, "-kernel", str(Path(image).resolve())]
     try:
@@ -203,24 +209,26 @@ def measure(controller: str | Path, slots: np.ndarray, work_dir: str | Path, *, 
 
     Args:
         controller: an exported controller file (``.npz``).
-        slots: (B, 1 + K, H, 4) float32 recorded windows, slot 0 the leader.
+        slots: (B, 1 + K, H, C) float32 recorded windows, slot 0 the leader; C the model's (4, or
+            12 with the messages).
         work_dir: where the sources, images and QEMU files go.
         radio: the radio named in the exported header.
 
     Raises:
-        UserError: as :func:`build` and :func:`run_qemu`; or the MCU's commands differ from the
-            host build of the same C by more than :data:`TOL`.
+        UserError: as :func:`build` and :func:`run_qemu`; windows of another channel count than the
+            model's; or the MCU's commands differ from the host build of the same C by more than :data:`TOL`.
     """
     from i2sl.artefacts.c_controller import CController
     from i2sl.artefacts.export_c import build_shared, export_c
     from i2sl.artefacts.onboard import load_onboard_net
 
+    net = load_onboard_net(controller)
+    net.check_channels(slots)  # before anything is built
     work = Path(work_dir)
     header, source = export_c(controller, work / "c", radio=radio)
     img = build(source, work / "mcu")
     got = run_qemu(img.harness, slots, work / "qemu", timeout_s=timeout_s)
     host = CController(build_shared(source, work / "c" / "libhost.so"), header).decide(slots)
-    net = load_onboard_net(controller)
     numpy_cmd = net.decide(slots[:, 0], slots[:, 1:])
     diff_host = float(np.abs(got.commands - host).max())
     if not diff_host <= TOL:
@@ -231,7 +239,7 @@ def measure(controller: str | Path, slots: np.ndarray, work_dir: str | Path, *, 
     return {
         "kind": net.kind, "hidden": int(net.f1[0][0].shape[1]), "layers": net.layers, "pooling": net.pooling,
         "activation": net.activation_name, "parameters": net.parameters(), "neighbours": int(slots.shape[1] - 1),
-        "windows": int(slots.shape[0]), "controller_text_b": img.controller.text,
+        "windows": int(slots.shape[0]), "channels": int(slots.shape[-1]), "controller_text_b": img.controller.text,
         "controller_data_b": img.controller.data, "controller_bss_b": img.controller.bss,
         "image_text_b": img.image.text, "image_data_b": img.image.data, "image_bss_b": img.image.bss,
         "flash_b": img.image.flash, "static_ram_b": img.image.static_ram, "peak_stack_b": peak,

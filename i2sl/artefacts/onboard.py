@@ -28,9 +28,8 @@ import numpy as np
 
 from i2sl.artefacts.controller_file import load_controller_file
 from i2sl.artefacts.onboard_plans import FollowerPlan, Scratch, SetPlan, SetScratch, activation
-from i2sl.artefacts.runner import ExportedRunner
-from i2sl.contracts.readings import (AZ, EL, MESSAGE, OWN, RSS, STATE_CHANNELS, VALID, ReadingWindow, channel_count,
-                                     neighbour_index, refuse_channels)
+from i2sl.artefacts.runner import ExportedRunner, check_channels
+from i2sl.contracts.readings import AZ, EL, OWN, RSS, VALID, ReadingWindow, neighbour_index
 from i2sl.errors import UserError
 
 LINK_CHANNELS = {"raw": 4, "sincos": 5}  # encoded link channels per reading (i2sl.policy.features)
@@ -62,9 +61,9 @@ class OnboardNet:
             self.layers = int(model["layers"])
             self.vmax_ms = float(meta["vmax_ms"])
             self.messages = bool(layout.get("messages", False))  # absent from the files of older models
-            self.link = LINK_CHANNELS[self.encoding]  # encoded link channels
-            self.channels = self.link + (len(STATE_CHANNELS) if self.messages else 0)
-            self.raw_channels = channel_count(self.messages)
+            self.raw_channels = OWN.stop if self.messages else VALID + 1  # 12, or the 4 link channels
+            self.link = LINK_CHANNELS[self.encoding]  # encoded link channels; the 8 state ones follow as they are
+            self.channels = self.link + self.raw_channels - (VALID + 1)
             self.pooling = str(model.get("pooling", "mean"))
             self.mean, self.std = arrays["mean"], arrays["std"]
             self.f1 = [(arrays[f"f1.w{i}"], arrays[f"f1.b{i}"]) for i in range(self.layers + 1)]
@@ -95,7 +94,7 @@ class OnboardNet:
             raise UserError(f"{source}: normalisation has shape {self.mean.shape}, expected ({self.channels},)")
         self.source = source
         # a lost reading clears the encoded link and message channels (the first `cleared`), never the own state
-        self.cleared = self.link + (MESSAGE.stop - MESSAGE.start if self.messages else 0)
+        self.cleared = self.channels - (OWN.stop - OWN.start if self.messages else 0)
         self.lost = np.zeros(self.cleared, np.float32)  # those channels of a lost reading (before standardisation)
         self.lost[RSS] = self.floor_dbm
         if self.encoding == "sincos":
@@ -138,8 +137,7 @@ class OnboardNet:
 
     def check_channels(self, readings: np.ndarray) -> None:
         """Refuse raw readings (..., C) whose channel count is not the model's (one line)."""
-        if readings.shape[-1] != self.raw_channels:
-            raise UserError(refuse_channels(self.source, self.messages))
+        check_channels(readings, self.raw_channels, self.source, self.messages)
 
     def _encode(self, r: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Standardised encoding ``out`` (..., C) of raw readings ``r`` (..., 4 or 12); returns (...,) ok."""
@@ -221,6 +219,9 @@ class OnboardNet:
             np.isfinite(raw[c], out=fin)
             np.logical_not(fin, out=fin)
             np.copyto(raw[c], np.float32(0.0), where=fin)
+        if plan.centre is not None:  # the state channels' mean, not folded into the first layer
+            for c, m in enumerate(plan.centre, start=VALID + 1):
+                raw[c] -= m
         if plan.sincos:
             np.sin(raw[AZ], out=sc.sin)
             np.cos(raw[AZ], out=raw[AZ])
@@ -340,6 +341,8 @@ class OnboardNet:
             p.own[~fin[..., OWN]] = 0.0
         ok &= raw[..., VALID] > 0.5
         p.link[~ok] = p.lost
+        if p.centre is not None:  # the state channels' mean, not folded into the first layer
+            p.state -= p.centre
         if p.sincos:
             np.sin(p.az, out=p.sin)
             np.cos(p.az, out=p.az)

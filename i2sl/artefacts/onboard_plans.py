@@ -63,6 +63,9 @@ def fold_first_layers(net: OnboardNet, state_major: bool) -> list[np.ndarray]:
     over the azimuth, then the H sines, then a constant 1: ``state_major`` orders the raw part
     (h, channel) (one row per window), otherwise (channel, h) (the feature-major fast path).
     (x - mean) / std @ W + b = x @ (W / std) + (b - mean / std @ W) (computed in float64, rounded once).
+    The 8 state channels of a model with the messages are not folded this way: the runner subtracts
+    their mean (:func:`state_means`) before the matmul. A height of ~1 m with a spread of ~2 mm
+    would otherwise cancel in float32 after a x500 scaling (an error of ~1e-5 m/s in the command).
     """
     h, c, raw = net.history, net.channels, net.raw_channels
     sincos = net.encoding == "sincos"
@@ -73,7 +76,7 @@ def fold_first_layers(net: OnboardNet, state_major: bool) -> list[np.ndarray]:
     src = [hh * c + raw_to_enc[cc] for hh, cc in pairs]  # the training feature of each column
     if sincos:
         src += [hh * c + 2 for hh in range(h)]  # sin az of each state
-    mean = np.tile(net.mean.astype(np.float64), h)  # (H C,) per training feature
+    mean = np.tile(np.where(np.arange(c) < net.link, net.mean, 0.0), h)  # (H C,) the link channels' mean
     std = np.tile(net.std.astype(np.float64), h)
     out = []
     for w, b in (net.f1[0], net.f2[0]):
@@ -81,6 +84,12 @@ def fold_first_layers(net: OnboardNet, state_major: bool) -> list[np.ndarray]:
         bias = b.astype(np.float64) - (mean / std) @ w64  # (n,)
         out.append(np.vstack([w64[src] / std[src, None], bias[None]]).astype(np.float32))
     return out
+
+
+def state_means(net: OnboardNet) -> np.ndarray | None:
+    """(8,) float32 training means of the message and own-state channels, subtracted from the raw
+    channels 4..11 before the first layer (:func:`fold_first_layers`); None without the messages."""
+    return net.mean[net.link:].astype(np.float32).copy() if net.raw_channels > VALID + 1 else None
 
 
 class Scratch:
@@ -118,6 +127,7 @@ class SetPlan:
         self.raw_channels = net.raw_channels
         # what a lost raw reading holds in the channels it clears: the link (and message) ones
         self.lost = (float(net.floor_dbm),) + (0.0,) * (min(net.raw_channels, OWN.start) - 1)
+        self.centre = state_means(net)  # subtracted from raw channels 4..11 (None: 4 channels)
 
 
 class SetScratch:
@@ -172,3 +182,5 @@ class FollowerPlan:
         self.bufs = [(np.empty((slots, w.shape[1]), f32), np.empty((slots, w.shape[1]), f32)) for w, _ in self.layers]
         self.lost = np.zeros(self.link.shape[-1], f32)  # a lost reading's link (and message) channels
         self.lost[RSS] = net.floor_dbm
+        self.centre = state_means(net)  # subtracted from raw channels 4..11 (None: 4 channels)
+        self.state = self.raw[..., VALID + 1:] if c > VALID + 1 else None  # (S, H, 8) a view

@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from i2sl.artefacts.export_onnx import FORMAT
-from i2sl.artefacts.runner import ExportedRunner
-from i2sl.contracts.readings import ReadingWindow, channel_count, channel_names, refuse_channels
+from i2sl.artefacts.runner import ExportedRunner, check_channels
+from i2sl.contracts.readings import ReadingWindow, channel_count, channel_names
 from i2sl.errors import UserError
 
 
@@ -57,8 +57,8 @@ class OnnxController(ExportedRunner):
 
     def decide(self, leader: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
         """(B, 3) float32 commands [m/s] of (B, H, C) leader and (B, K, H, C) neighbour windows."""
-        if leader.shape[-1] != self.raw_channels or neighbours.shape[-1] != self.raw_channels:
-            raise UserError(refuse_channels(self.source, self.messages))
+        check_channels(leader, self.raw_channels, self.source, self.messages)
+        check_channels(neighbours, self.raw_channels, self.source, self.messages)
         return self.session.run(["command"], {"leader": np.ascontiguousarray(leader, dtype=np.float32),
                                               "neighbours": np.ascontiguousarray(neighbours, dtype=np.float32)})[0]
 

@@ -22,6 +22,12 @@ from i2sl.contracts.readings import ReadingWindow, channel_count, refuse_channel
 from i2sl.errors import UserError
 
 
+def check_channels(readings: np.ndarray, channels: int, source: str, messages: bool) -> None:
+    """Refuse raw readings (..., C) whose channel count C is not the model's ``channels`` (one line)."""
+    if readings.shape[-1] != channels:
+        raise UserError(refuse_channels(source, messages))
+
+
 class ExportedRunner(ReadingsController):
     """An exported model behind the readings interface. Subclasses set the attributes and two methods."""
 
@@ -54,8 +60,7 @@ class ExportedRunner(ReadingsController):
         e, f, h = window.readings.shape[:3]
         if h != self.history:
             raise ValueError(f"reading window has {h} states, the model needs {self.history}")
-        if window.channels != self.raw_channels:
-            raise UserError(refuse_channels(self.source or f"the {self.what}", self.messages))
+        check_channels(window.readings, self.raw_channels, self.source or f"the {self.what}", self.messages)
         return np.asarray(self.decide_window(window)).reshape(e, f, 3).astype(np.float64, copy=False)
 
     @classmethod

@@ -3,7 +3,9 @@
 Flash, static RAM, peak stack and instructions per decision (:mod:`i2sl.artefacts.mcu`) of the
 distilled ``tiny`` controller and of the chain's ``set`` model (``conf/model/<name>.yaml``), each
 run on the same few hundred follower windows recorded in short zigzag flights under the
-realistic radio, its commands checked against the host build of the same C. Without a trained
+realistic radio, and of ``tiny`` reading 12 channels (``sensor.messages``: each neighbour's
+message and the follower's own state) on windows recorded under ``platform=crazyflie
+sensor=uwb_twr``; each one's commands checked against the host build of the same C. Without a trained
 chain the weights are seeded random (``torch.manual_seed(0)``) with a normalisation fitted on the
 recorded windows: the sizes do not depend on the weight values, the instruction counts only
 through the data-dependent branches of ReLU and of libm (expf, tanhf, cosf, sinf).
@@ -22,11 +24,13 @@ import numpy as np
 
 from i2sl.artefacts import mcu
 from i2sl.contracts.controllers import ReadingsController
-from i2sl.contracts.readings import ReadingWindow
+from i2sl.contracts.readings import ReadingWindow, channel_count
 
-MODELS = ("tiny", "set")  # the distilled size (the targets), then the chain's default network
+MODELS = (("tiny", False), ("set", False), ("tiny", True))  # (model, sensor.messages): the distilled size (the
+# targets), the chain's default network, the distilled size reading the 12 channels of a radio with messages
 SEEDED = "seeded random (torch.manual_seed(0)), normalisation fitted on the recorded windows"
 RADIO = "realistic"
+MESSAGES_RADIO = ("platform=crazyflie", "sensor=uwb_twr")  # the windows of a model with sensor.messages
 
 
 class _Recorder(ReadingsController):
@@ -39,16 +43,17 @@ class _Recorder(ReadingsController):
         self.inner.reset(worlds)
 
     def command(self, window: ReadingWindow) -> np.ndarray:
-        self.kept.append(window.slots())  # (E F, 1 + K, H, 4)
+        self.kept.append(window.slots())  # (E F, 1 + K, H, C)
         return self.inner.command(window)
 
 
-def record_windows(count: int, *, followers: int = 6, seed: int = 0) -> np.ndarray:
-    """(count, followers, H, 4) follower windows (slot 0 the leader) of two short zigzag flights.
+def record_windows(count: int, *, followers: int = 6, seed: int = 0, messages: bool = False) -> np.ndarray:
+    """(count, followers, H, C) follower windows (slot 0 the leader) of two short zigzag flights.
 
     The sensor baseline (:class:`InvertedController`) flies two 25 s zigzags under the realistic
-    radio (take-off, lost readings and all); ``count`` windows evenly spaced over every follower
-    window of the recording are kept. Deterministic for a given seed.
+    radio (take-off, lost readings and all), or with ``messages`` under :data:`MESSAGES_RADIO`
+    (C = 12: each neighbour's message and the follower's own state); ``count`` windows evenly
+    spaced over every follower window of the recording are kept. Deterministic for a given seed.
     """
     from i2sl.config.compose import load_config
     from i2sl.control.inverted import InvertedController
@@ -56,18 +61,20 @@ def record_windows(count: int, *, followers: int = 6, seed: int = 0) -> np.ndarr
     from i2sl.workflow.build import world_from_config
     from i2sl.workflow.seeding import derive_rng
 
-    cfg = load_config(["experiment.flights=2", "experiment.max_duration_s=25", f"sensor={RADIO}",
+    radio = list(MESSAGES_RADIO) if messages else [f"sensor={RADIO}"]
+    cfg = load_config(["experiment.flights=2", "experiment.max_duration_s=25", *radio,
                        f"swarm.followers={followers}", "experiment.record=false", "experiment.figures=false"])[0]
     world = world_from_config(cfg)
     rec = _Recorder(InvertedController(cfg.flocking, world.radio, history=cfg.model.history))
     fly_experiment(world, rec, cfg.experiment, derive_rng(seed, "mcu-windows"), 0)
-    every = np.concatenate(rec.kept)  # (T E F, F, H, 4)
+    every = np.concatenate(rec.kept)  # (T E F, F, H, C)
     pick = np.linspace(0, len(every) - 1, min(count, len(every))).round().astype(int)
     return np.ascontiguousarray(every[pick], dtype=np.float32)
 
 
 def seeded_controller(model: str, slots: np.ndarray, path: str | Path) -> Path:
-    """A controller file of ``conf/model/<model>.yaml`` with seeded random weights, normalised on ``slots``."""
+    """A controller file of ``conf/model/<model>.yaml`` with seeded random weights, normalised on ``slots``
+    (B, S, H, C): a model with the messages when C is 12."""
     import torch
 
     from i2sl.artefacts.export_npz import export_net
@@ -79,9 +86,9 @@ def seeded_controller(model: str, slots: np.ndarray, path: str | Path) -> Path:
     cfg = load_config([f"model={model}", f"sensor={RADIO}"])[0]
     torch.manual_seed(0)
     layout = FeatureLayout(encoding=cfg.model.angle_encoding, history=cfg.model.history, followers=slots.shape[1],
-                           floor_dbm=cfg.sensor.sensitivity_dbm)
+                           floor_dbm=cfg.sensor.sensitivity_dbm, messages=slots.shape[-1] == channel_count(True))
     net = I2SLNet(cfg.model, layout)
-    newest = torch.from_numpy(slots[:, :, -1])  # (B, S, 4) the newest readings
+    newest = torch.from_numpy(slots[:, :, -1])  # (B, S, C) the newest readings
     fit_normalisation(net, newest[:, 0], newest[:, 1:])
     return export_net(path, net.eval(), cfg.model, vmax_ms=cfg.flocking.vmax_ms,
                       source={"weights": SEEDED, "model": model})
@@ -95,22 +102,28 @@ def mcu_rows(*, controller: str | Path | None = None, windows: int = 300, timeou
             differ from the host build.
     """
     mcu.require_toolchain()
-    followers = 6
     if controller is not None:
         from i2sl.artefacts.onboard import load_onboard_net
 
-        followers = load_onboard_net(controller).followers
-    slots = record_windows(windows, followers=followers)
+        net = load_onboard_net(controller)
+        jobs = [(Path(controller).name, None, net.messages, net.followers)]  # (row name, seeded model, messages, F)
+    else:
+        jobs = [(f"{m}+messages" if msg else m, m, msg, 6) for m, msg in MODELS]
+    recorded = {(msg, f): record_windows(windows, followers=f, messages=msg) for _, _, msg, f in jobs}
     rows = []
     with tempfile.TemporaryDirectory(prefix="i2sl-mcu-") as tmp:
-        jobs = ([(Path(controller).name, Path(controller), f"from the controller file {controller}")] if controller is not None else
-                [(m, seeded_controller(m, slots, Path(tmp) / f"{m}.npz"), SEEDED) for m in MODELS])
-        for name, path, weights in jobs:
+        for name, model, msg, f in jobs:
+            slots = recorded[(msg, f)]
             work = Path(tmp) / name
-            row = mcu.measure(path, slots, work, radio=RADIO, timeout_s=timeout_s)
+            if model is None:
+                path, weights = Path(controller), f"from the controller file {controller}"
+            else:
+                path, weights = seeded_controller(model, slots, Path(tmp) / f"{name}.npz"), SEEDED
+            radio = " ".join(MESSAGES_RADIO) if msg else RADIO
+            row = mcu.measure(path, slots, work, radio=radio, timeout_s=timeout_s)
             short = (str(work) + "/", str(mcu.source_dir()) + "/")  # the commands as run from their directories
             row["build_commands"] = [_strip(c, short) for c in row["build_commands"]]
-            rows.append({"model": name, "weights": weights, **row})
+            rows.append({"model": name, "weights": weights, "radio": radio, **row})
     return rows
 
 
@@ -173,7 +186,9 @@ def notes(rows: list[dict]) -> list[str]:
         "once; `--gc-sections`); static RAM = its data + bss (the 1-window readings buffer and libm's state "
         "included); peak stack = the deepest stack word a decision wrote (painted stack), max over the windows.",
         f"Weights: {r0['weights']}. Windows: {r0['windows']} follower windows ({r0['neighbours']} neighbour slots) "
-        "recorded in two 25 s zigzag flights of the sensor baseline under the realistic radio.",
+        "recorded in two 25 s zigzag flights of the sensor baseline under the realistic radio"
+        + "".join(f"; {r['model']}'s under `{r['radio']}` ({r['channels']} channels per reading: each neighbour's "
+                  "message and the follower's own state)" for r in rows if r.get("channels", 4) != 4) + ".",
         "Max |diff| vs host C: the QEMU commands against the same C built with the host gcc (`-std=c99 -O2`, "
         "ISO mode, so no FMA contraction on either side); any difference is libm (newlib vs glibc). "
         + "; ".join(f"{r['model']} vs the numpy runner {r['max_abs_diff_vs_numpy']:.1e}" for r in rows) + " [m/s].",

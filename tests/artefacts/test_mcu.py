@@ -73,3 +73,33 @@ def test_failures_are_one_line_errors(slots, tiny, tmp_path, monkeypatch) -> Non
     monkeypatch.setattr(mcu.shutil, "which", lambda _t: None)
     with pytest.raises(UserError, match="`make mcu` installs them"):
         mcu.build(c, tmp_path / "none")
+
+
+@pytest.fixture(scope="module")
+def slots12() -> np.ndarray:
+    """(30, 6, 5, 12) windows under platform=crazyflie sensor=uwb_twr, with NaN / inf in a tenth of
+    the readings (a link, message or own-state channel), stacked after the clean ones: (60, 6, 5, 12)."""
+    w = record_windows(30, messages=True)
+    assert w.shape == (30, 6, 5, 12) and (w[..., 3] < 0.5).any() and np.isfinite(w).all()
+    rng = np.random.default_rng(4)
+    bad_w = w.copy()
+    bad = rng.random(w.shape[:-1]) < 0.1
+    bad_w[bad, rng.integers(0, 12, bad.sum())] = rng.choice([np.nan, np.inf, -np.inf], bad.sum())
+    return np.concatenate([w, bad_w])
+
+
+def test_a_12_channel_controller_on_qemu_matches_the_host_build_and_numpy(slots12, tmp_path) -> None:
+    from i2sl.artefacts.onboard import load_onboard_net
+
+    npz = seeded_controller("tiny", slots12[:30], tmp_path / "tiny12.npz")
+    assert load_onboard_net(npz).messages
+    row = mcu.measure(npz, slots12, tmp_path / "m", radio="uwb_twr")
+    assert row["windows"] == 60 and row["channels"] == 12
+    assert row["max_abs_diff_vs_host_c"] <= 1e-5 and row["max_abs_diff_vs_numpy"] <= 1e-5
+    h, c = export_c(npz, tmp_path / "c", radio="uwb_twr")
+    assert "#define I2SL_CHANNELS 12" in h.read_text()
+    img = mcu.build(c, tmp_path / "mcu")
+    with pytest.raises(UserError, match="history or channel count is not the build's"):  # 4-channel windows
+        mcu.run_qemu(img.harness, np.ascontiguousarray(slots12[:2, ..., :4]), tmp_path / "q")
+    with pytest.raises(UserError, match="12 channels per reading"):
+        mcu.measure(npz, np.ascontiguousarray(slots12[:2, ..., :4]), tmp_path / "m4", radio="uwb_twr")

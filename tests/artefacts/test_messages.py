@@ -43,8 +43,11 @@ def synthetic_windows(worlds: int, seed: int = 0) -> np.ndarray:
     r[..., 1] = rng.uniform(0.0, 2 * np.pi, shape)
     r[..., 2] = rng.uniform(-0.6, 0.6, shape)
     r[..., VALID] = 1.0
-    r[..., MESSAGE] = rng.normal([0.0, 0.0, 0.0, 1.5], [1.0, 1.0, 0.2, 0.3], (*shape, 4))
-    r[..., OWN] = rng.normal([0.0, 0.0, 0.0, 1.5], [1.0, 1.0, 0.2, 0.3], (worlds, F, H, 1, 4))
+    # velocities, yaw rates and heights as a Crazyflie swarm at 1 m sends them: heights ~2 mm apart
+    # (a runner that folds that channel's mean into its weights loses ~1e-5 m/s to float32 here)
+    spread = [0.3, 0.3, 0.01, 0.003]
+    r[..., MESSAGE] = rng.normal([0.0, 0.0, 0.0, 0.94], spread, (*shape, 4))
+    r[..., OWN] = rng.normal([0.0, 0.0, 0.0, 0.94], spread, (worlds, F, H, 1, 4))
     lost = rng.random(shape) < 0.25
     lost[:, np.arange(F), :, np.arange(F) + 1] = True  # a follower's reading of itself
     return lose(r, lost, FLOOR)

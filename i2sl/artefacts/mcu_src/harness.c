@@ -1,7 +1,9 @@
 /* i2sl MCU build: the QEMU run of the controller (netduinoplus2, semihosting, SysTick under -icount).
  *
- * Reads in.bin (int32 count, int32 neighbours, then count windows of float32
- * [1 + neighbours][I2SL_HISTORY][4]) and writes out.bin: a header (uint32 magic "I2SL", count,
+ * Reads in.bin (int32 count, int32 neighbours, int32 history, int32 channels per reading, then count
+ * windows of float32 [1 + neighbours][I2SL_HISTORY][I2SL_CHANNELS]; I2SL_CHANNELS is 4, or 12 for a
+ * model with the messages; history and channels must be the build's) and writes out.bin: a header
+ * (uint32 magic "I2SL", count,
  * ticks of an empty measurement, the calibration loop's length and its ticks at 1x and 2x that
  * length), then per window float32 command[3], uint32 ticks of the decision, uint32 stack bytes
  * it used, int32 what i2sl_decide returned. Exits through SYS_EXIT: success or a run-time error.
@@ -65,7 +67,7 @@ static __attribute__((noinline)) uint32_t loop_ticks(uint32_t passes) {
 }
 
 int main(void) {
-    int32_t in, out, head[2], n, i;
+    int32_t in, out, head[4], n, i;
     uint32_t sp, t0, t1, header[6];
     SYST_RVR = TICK_MASK;
     SYST_CVR = 0;
@@ -74,6 +76,9 @@ int main(void) {
     out = open_file("out.bin", 5, 7); /* "wb" */
     transfer(SYS_READ, in, head, sizeof head);
     if (head[1] < 1 || head[1] > I2SL_SLOTS - 1) fail("i2sl harness: neighbour count out of range\n");
+    if (head[2] != I2SL_HISTORY || head[3] != I2SL_CHANNELS) {
+        fail("i2sl harness: the windows' history or channel count is not the build's\n");
+    }
     t0 = SYST_CVR;
     t1 = SYST_CVR;
     header[0] = 0x4C533249u; /* "I2SL" */
