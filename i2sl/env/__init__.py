@@ -7,10 +7,13 @@ Agents
 
 Observation
     Each follower's own reading window, exactly what a :class:`~i2sl.contracts.controllers.ReadingsController`
-    receives, as one float32 Box (1 + K, H, 4): slot 0 the leader's readings, slots 1..K the other
+    receives, as one float32 Box (1 + K, H, C): slot 0 the leader's readings, slots 1..K the other
     followers' in :meth:`ReadingWindow.neighbours` order (ascending id, or the k strongest first under
-    ``sensor.k_strongest``; K = F - 1 or k), H = ``model.history`` steps oldest first, 4 channels
-    (RSS [dBm], azimuth [rad], elevation [rad], valid) of :mod:`i2sl.contracts.readings`. It is
+    ``sensor.k_strongest``; K = F - 1 or k), H = ``model.history`` steps oldest first, C channels of
+    :mod:`i2sl.contracts.readings`: 4 (RSS [dBm], azimuth [rad], elevation [rad], valid), or 12 with
+    ``sensor.messages`` (``sensor=uwb_twr``: then each neighbour's message, vx, vy [m/s], yaw rate
+    [rad/s] and height [m], 0 when the reading is lost, and the follower's own vx, vy, yaw rate and
+    height, kept when it is lost; these 8 are unbounded in the Box). It is
     ``ReadingWindow.rows()`` with the leader put in front, the layout of the C export and the ONNX
     runner. ``env.window`` holds the :class:`ReadingWindow` itself, for a controller's ``command``.
 
@@ -59,7 +62,7 @@ Overrides and seeding
     the next episode of that seed. Episode j draws from ``derive_rng(s, "env", j)``.
 
 Batched
-    :class:`BatchedSwarmEnv` steps E worlds at once: observations (E, F, 1 + K, H, 4), actions
+    :class:`BatchedSwarmEnv` steps E worlds at once: observations (E, F, 1 + K, H, C), actions
     (E, F, 3), rewards (E, F), terminated / truncated (E,) for the worlds that ended at that step. A
     world that ended keeps being simulated with reward 0 (``info["alive"]`` False), as run_flights
     keeps ended worlds; auto-reset (default on) starts a new batch of E flights at the step where the

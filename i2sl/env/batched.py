@@ -12,7 +12,7 @@ from gymnasium import spaces
 from i2sl.config.compose import load_config
 from i2sl.config.schema import I2SLConfig
 from i2sl.contracts.controllers import TruthView
-from i2sl.contracts.readings import ReadingWindow
+from i2sl.contracts.readings import STATE_CHANNELS, ReadingWindow, channel_count
 from i2sl.env.reward import RewardConfig, flocking_reward, reward_terms
 from i2sl.errors import UserError
 from i2sl.flocking.controllers import OracleController
@@ -35,27 +35,29 @@ def episode_rng(seed: int, episode: int) -> np.random.Generator:
     return derive_rng(seed, "env", episode)
 
 
-def observation_bounds(slots: int, history: int) -> tuple[np.ndarray, np.ndarray]:
-    """(low, high) of one follower's window (slots, H, 4) float32: RSS unbounded [dBm], azimuth
-    [0, 2 pi], elevation [-pi/2, pi/2], valid [0, 1] (i2sl.contracts.readings)."""
-    low = np.array([-np.inf, 0.0, -np.pi / 2, 0.0], dtype=np.float32)
-    high = np.array([np.inf, 2 * np.pi, np.pi / 2, 1.0], dtype=np.float32)
-    shape = (slots, history, 4)
+def observation_bounds(slots: int, history: int, messages: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) of one follower's window (slots, H, C) float32: RSS unbounded [dBm], azimuth
+    [0, 2 pi], elevation [-pi/2, pi/2], valid [0, 1], and with ``messages`` (C = 12) the 8 message
+    and own-state channels unbounded (i2sl.contracts.readings)."""
+    state = len(STATE_CHANNELS) if messages else 0
+    low = np.array([-np.inf, 0.0, -np.pi / 2, 0.0] + [-np.inf] * state, dtype=np.float32)
+    high = np.array([np.inf, 2 * np.pi, np.pi / 2, 1.0] + [np.inf] * state, dtype=np.float32)
+    shape = (slots, history, channel_count(messages))
     return np.broadcast_to(low, shape).copy(), np.broadcast_to(high, shape).copy()
 
 
 def window_observation(window: ReadingWindow) -> np.ndarray:
-    """(E, F, 1 + K, H, 4) float32: per follower slot 0 its leader readings, slots 1..K its neighbours
+    """(E, F, 1 + K, H, C) float32: per follower slot 0 its leader readings, slots 1..K its neighbours
     in :meth:`ReadingWindow.neighbours` order (the layout the C export and the ONNX runner take)."""
     e, f = window.readings.shape[:2]
-    obs = window.slots()  # (E F, 1 + K, H, 4)
+    obs = window.slots()  # (E F, 1 + K, H, C)
     return obs.reshape(e, f, *obs.shape[1:])
 
 
 class BatchedSwarmEnv:
     """E parallel worlds of 1 leader + F followers; the followers act, the leader flies its pilot.
 
-    ``reset() -> (obs (E, F, 1+K, H, 4), info)``; ``step(actions (E, F, 3)) -> (obs, rewards (E, F),
+    ``reset() -> (obs (E, F, 1+K, H, C), info)`` (C = 4, or 12 with ``sensor.messages``); ``step(actions (E, F, 3)) -> (obs, rewards (E, F),
     terminated (E,), truncated (E,), info)``. ``terminated`` / ``truncated`` mark the worlds whose
     flight ended at this step; a world that ended earlier keeps being simulated (as run_flights does)
     with reward 0 and both flags False (``info["alive"]`` says which worlds still fly). Auto-reset
@@ -116,7 +118,8 @@ class BatchedSwarmEnv:
         self.release_k = int(round(w.leader.head_start_s / self.dt))
         self.max_k = int(round(cfg.experiment.max_duration_s / self.dt))
         self.tail_k = int(round(cfg.experiment.tail_s / self.dt))
-        low, high = observation_bounds(self.slots, self.history)
+        self.channels = channel_count(w.sensor.messages)  # C per reading: 4, or 12 with the messages
+        low, high = observation_bounds(self.slots, self.history, w.sensor.messages)
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
         self.single_action_space = spaces.Box(-self.vmax_ms, self.vmax_ms, shape=(3,), dtype=np.float32)
         self._oracle = OracleController(cfg.flocking) if reward.w_expert > 0 else None
@@ -193,7 +196,7 @@ class BatchedSwarmEnv:
     # -- the environment API -----------------------------------------------------------------------------------
 
     def reset(self, seed: int | None = None) -> tuple[np.ndarray, dict]:
-        """Start E flights and return their first observations (E, F, 1+K, H, 4) and an info dict.
+        """Start E flights and return their first observations (E, F, 1+K, H, C) and an info dict.
 
         ``seed`` (default: the config's ``seed``) is the root seed; each reset without a seed starts the
         seed's next episode, whose generator is :func:`episode_rng` (seed, episode).

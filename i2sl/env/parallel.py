@@ -19,7 +19,8 @@ from i2sl.errors import UserError
 class SwarmEnv(ParallelEnv):
     """One flight of 1 leader + F followers; agents ``follower_1`` .. ``follower_F``.
 
-    Observation of ``follower_i``: its reading window (1 + K, H, 4) float32, slot 0 the leader;
+    Observation of ``follower_i``: its reading window (1 + K, H, C) float32, slot 0 the leader (C = 4,
+    or 12 with ``sensor.messages``: :mod:`i2sl.env`);
     action: its velocity setpoint Box(-vmax, vmax, (3,)) [m/s], ``vmax = flocking.vmax_ms``. Every
     agent ends at the same step (a collision or separation terminates, the time limit or the end of
     the leader's path plus ``experiment.tail_s`` truncates), and then ``agents`` is empty. See
@@ -46,7 +47,7 @@ class SwarmEnv(ParallelEnv):
                                for a in self.possible_agents}
 
     def observation_space(self, agent: str) -> spaces.Box:
-        """The agent's window (1 + K, H, 4) float32 (the same object on every call, as PettingZoo asks)."""
+        """The agent's window (1 + K, H, C) float32 (the same object on every call, as PettingZoo asks)."""
         return self._observation_spaces[self.possible_agents[self._index(agent)]]
 
     def action_space(self, agent: str) -> spaces.Box:

@@ -31,24 +31,27 @@ def caller_example() -> str:
     return m.group(1)
 
 
-def the_example_window(slots: int, history: int) -> np.ndarray:
-    """(S, H, 4) the window the example fills, in numpy (the same float32 arithmetic)."""
+def the_example_window(slots: int, history: int, channels: int = 4) -> np.ndarray:
+    """(S, H, C) the window the example fills, in numpy (the same float32 arithmetic)."""
     k = np.arange(slots, dtype=np.float32)[:, None]
     h = np.arange(history, dtype=np.float32)[None, :]
-    r = np.empty((slots, history, 4), np.float32)
+    r = np.empty((slots, history, channels), np.float32)
     r[..., 0] = np.float32(-60.0) - np.float32(2.0) * k
     r[..., 1] = np.float32(0.7) * k
     r[..., 2] = np.float32(0.05) * h
     r[..., 3] = 1.0
+    for c in range(4, channels):  # the message and own-state channels (I2SL_CHANNELS 12)
+        r[..., c] = np.float32(0.1) * np.float32(c - 3)
     return r
 
 
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="needs the system gcc")
-@pytest.mark.parametrize("name", ["set", "paper"])
-def test_the_documented_call_compiles_as_written_and_decides(name, tmp_path) -> None:
+@pytest.mark.parametrize(("name", "messages"), [("set", False), ("paper", False), ("set", True)])
+def test_the_documented_call_compiles_as_written_and_decides(name, messages, tmp_path) -> None:
     torch.manual_seed(0)
     cfg = ModelConfig(name=name, hidden=16, layers=2, activation="tanh", dropout=0.0, angle_encoding="sincos")
-    net = I2SLNet(cfg, FeatureLayout(encoding="sincos", history=5, followers=4, floor_dbm=-105.0)).eval()
+    layout = FeatureLayout(encoding="sincos", history=5, followers=4, floor_dbm=-105.0, messages=messages)
+    net = I2SLNet(cfg, layout).eval()
     npz = export_net(tmp_path / "c.npz", net, cfg, vmax_ms=2.0, source={"test": True})
     header, source = export_c(npz, tmp_path / "c", radio="paper")
     (tmp_path / "caller.c").write_text(caller_example())
@@ -60,7 +63,7 @@ def test_the_documented_call_compiles_as_written_and_decides(name, tmp_path) -> 
     got = np.array([float(v) for v in run.stdout.split()])
     onboard = load_onboard_net(npz)
     slots = onboard.followers  # the leader and the 3 other followers: I2SL_SLOTS
-    r = the_example_window(slots, 5)
+    r = the_example_window(slots, 5, layout.raw_channels)
     want = onboard.decide(r[None, 0], r[None, 1:], 2.0)[0]  # (3,) [m/s]
     assert got.shape == (3,) and np.abs(got - want).max() < 1e-5, (got, want)
 

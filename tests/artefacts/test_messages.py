@@ -122,6 +122,7 @@ def test_numpy_runner_matches_torch(key, windows, tmp_path) -> None:
     on = load_onboard_net(npz)
     assert on.messages and on.raw_channels == 12 and on.channels == net.layout.channels
     worst = _compare(OnboardController(on, 2.0, chunk=32), net, windows)
+    print(f"numpy {key}: max abs difference {worst:.2e} m/s")
     assert worst <= TOL, f"max abs difference {worst:.2e} m/s"
     if on.kind == "set":  # one drone's path
         for w in windows:
@@ -142,6 +143,7 @@ def test_onnx_runtime_matches_torch(key, windows, tmp_path) -> None:
     ctrl = OnnxController(path)
     assert ctrl.messages and ctrl.raw_channels == 12
     worst = _compare(ctrl, net, windows)
+    print(f"onnx {key}: max abs difference {worst:.2e} m/s")
     assert worst <= TOL, f"max abs difference {worst:.2e} m/s"
     model = onnx.load(path)
     props = {p.key: p.value for p in model.metadata_props}
@@ -166,6 +168,7 @@ def test_c_export_matches_torch(key, windows, tmp_path) -> None:
     net, ctrl, header = _c(tmp_path, key)
     assert "#define I2SL_CHANNELS 12" in header.read_text() and ctrl.messages
     worst = _compare(ctrl, net, windows)
+    print(f"c {key}: max abs difference {worst:.2e} m/s")
     assert worst <= TOL, f"max abs difference {worst:.2e} m/s"
 
 

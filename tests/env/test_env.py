@@ -53,6 +53,29 @@ def test_k_strongest_and_uwb_observations_fit_their_space() -> None:
     assert all(env.observation_space(a).contains(o) for a, o in obs.items())
 
 
+def test_messages_observations_carry_12_channels() -> None:
+    """sensor.messages (sensor=uwb_twr): the Box is (1 + K, H, 12); each neighbour's message is 0 where
+    its reading is lost, the follower's own state is in every slot, received or not."""
+    from i2sl.contracts.readings import MESSAGE, OWN, VALID
+
+    env = SwarmEnv([*SHORT, "platform=crazyflie", "sensor=uwb_twr", "sensor.packet_loss=0.3", "swarm.followers=4"])
+    obs, _ = env.reset(seed=2)
+    space = env.observation_space("follower_1")
+    assert space.shape == (4, 5, 12) and env.batch.channels == 12
+    oracle = OracleController(env.cfg.flocking)
+    for _ in range(10):  # the followers act
+        act = oracle.command(TruthView(pos=env.batch.state.pos, vel=env.batch.state.vel))[0]
+        obs, *_ = env.step({a: act[i] for i, a in enumerate(env.agents)})
+    assert all(space.contains(o) for o in obs.values())
+    o = np.stack([obs[a] for a in env.possible_agents])  # (F, 1 + K, H, 12)
+    lost = o[..., VALID] < 0.5
+    assert lost.any() and (~lost).any()
+    assert (o[..., MESSAGE][lost] == 0).all() and (o[..., MESSAGE][~lost] != 0).any()
+    assert (o[..., OWN] == o[:, :1, :, OWN]).all() and (o[..., OWN] != 0).any()
+    plain = SwarmEnv([*SHORT, "swarm.followers=4"])
+    assert plain.observation_space("follower_1").shape == (4, 5, 4) and plain.batch.channels == 4
+
+
 def _oracle_flight(env: BatchedSwarmEnv, seed: int) -> tuple[list[np.ndarray], np.ndarray, dict]:
     """Step ``env`` with the oracle until every world has ended: positions after reset and each step."""
     oracle = OracleController(env.cfg.flocking)
