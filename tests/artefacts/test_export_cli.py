@@ -163,3 +163,42 @@ def test_export_format_c_flies_the_compiled_library(cli, tmp_path, monkeypatch) 
     assert other.exit_code == 2 and "trained with sensor sensitivity -105.0 dBm" in other.output, other.output
     missing = cli("zigzag", "controller=c", "iteration=2", "out=fly2")
     assert missing.exit_code == 2 and "no C controller: models/iter2/c/libi2sl_controller.so is missing" in missing.output
+
+
+@pytest.mark.skipif(__import__("shutil").which("gcc") is None, reason="needs the system gcc")
+def test_a_12_channel_model_flies_exported_and_c_under_messages_and_is_refused_without(cli, tmp_path,
+                                                                                     monkeypatch) -> None:
+    """sensor.messages: the npz and C exports of a 12-channel checkpoint fly the torch model's flight;
+    under a radio without messages each is refused in one line, exit 2."""
+    import torch
+
+    from i2sl.artefacts.layout import model_path
+    from i2sl.policy.checkpoint import save_checkpoint
+    from i2sl.policy.config import ModelConfig
+    from i2sl.policy.features import FeatureLayout
+    from i2sl.policy.models import I2SLNet
+
+    monkeypatch.chdir(tmp_path)
+    torch.manual_seed(0)
+    cfg = ModelConfig(name="set", hidden=8, activation="silu", angle_encoding="sincos")
+    layout = FeatureLayout(encoding="sincos", history=5, followers=6, floor_dbm=-105.0, messages=True)
+    save_checkpoint(model_path(tmp_path / "models", 1), I2SLNet(cfg, layout), cfg, {"iteration": 1})
+    assert cli("export", "iteration=1", "format=c", "platform=crazyflie", "sensor=uwb_twr").exit_code == 0
+    args = ["iteration=1", "platform=crazyflie", "sensor=uwb_twr",
+            "experiment.max_duration_s=8", "experiment.record=false", "experiment.figures=false"]
+    import pandas as pd
+
+    from i2sl.data.schema import X, Y, Z
+
+    runs = {}
+    for name in ("learned", "exported", "c"):
+        res = cli("zigzag", f"controller={name}", *args, f"out=fly-{name}")
+        assert res.exit_code == 0, res.output
+        runs[name] = pd.read_parquet(f"fly-{name}/flight.parquet")[[X, Y, Z]].to_numpy()
+    assert len(runs["learned"]) > 0
+    for name in ("exported", "c"):
+        assert runs[name].shape == runs["learned"].shape and np.abs(runs[name] - runs["learned"]).max() < 1e-3
+    for name in ("exported", "c"):  # platform=crazyflie's own radio: UWB with angles, no messages
+        res = cli("zigzag", f"controller={name}", "iteration=1", "platform=crazyflie", f"out=no-{name}")
+        lines = [ln for ln in res.output.splitlines() if ln.strip()]
+        assert res.exit_code == 2 and len(lines) == 1 and "12 channels per reading" in lines[0], res.output
