@@ -7,6 +7,8 @@ The code a flight controller would run, fed the follower windows the numpy runne
 from __future__ import annotations
 
 import ctypes
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +17,23 @@ from i2sl.artefacts.layout import C_HEADER, C_LIBRARY
 from i2sl.artefacts.runner import ExportedRunner, check_channels
 from i2sl.contracts.readings import ReadingWindow, channel_count
 from i2sl.errors import UserError
+
+
+def load_library(library: str | Path) -> ctypes.CDLL:
+    """The shared library at ``library``, loaded from a private copy (deleted once loaded).
+
+    glibc's dlopen hands back an already loaded library of the same path name, so a library
+    rebuilt at a path this process loaded before (another export in the same directory, a test
+    after another) would otherwise be the old code, reading windows of its own layout.
+    """
+    data = Path(library).read_bytes()
+    fd, tmp = tempfile.mkstemp(prefix="i2sl-c-", suffix=".so")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        return ctypes.CDLL(tmp)
+    finally:
+        os.unlink(tmp)
 
 
 def _defines(header: Path) -> dict[str, str]:
@@ -30,7 +49,7 @@ class CController(ExportedRunner):
     what = "C controller"
 
     def __init__(self, library: str | Path, header: str | Path) -> None:
-        self.lib = ctypes.CDLL(str(library))
+        self.lib = load_library(library)
         self.lib.i2sl_decide_batch.restype = ctypes.c_int32
         self.lib.i2sl_decide_batch.argtypes = [ctypes.c_void_p, ctypes.c_int32, ctypes.c_int32, ctypes.c_void_p]
         d = _defines(Path(header))
