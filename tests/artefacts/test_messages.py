@@ -239,3 +239,22 @@ def test_loading_refuses_another_sensor_messages(kind, tmp_path) -> None:
     assert cls.load(path, **fit, messages=True).messages
     with pytest.raises(UserError, match="sensor.messages=true, 12 channels per reading"):
         cls.load(path, **fit, messages=False)
+
+
+@needs_gcc
+def test_a_library_rebuilt_at_the_same_path_is_the_new_code(windows, tmp_path) -> None:
+    """A 12-channel C build written where a 4-channel one was loaded before runs as the 12-channel model."""
+    from i2sl.artefacts.c_controller import CController
+    from i2sl.artefacts.export_c import build_shared, export_c
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(name="set", hidden=8, layers=1, activation="tanh", dropout=0.0, angle_encoding="raw")
+    four = I2SLNet(cfg, FeatureLayout(encoding="raw", history=H, followers=F, floor_dbm=FLOOR)).eval()
+    header, source = export_c(export_net(tmp_path / "four.npz", four, cfg, vmax_ms=2.0, source={}), tmp_path / "c",
+                              radio="x")
+    lib = build_shared(source, tmp_path / "c" / "lib.so")
+    CController(lib, header).command(ReadingWindow(np.ascontiguousarray(windows[0][..., :4])))
+    net, npz = _export(tmp_path, "set-sincos-split")
+    header, source = export_c(npz, tmp_path / "c", radio="x")  # the same paths
+    ctrl = CController(build_shared(source, tmp_path / "c" / "lib.so"), header)
+    assert _compare(ctrl, net, windows) <= TOL
