@@ -215,13 +215,7 @@ class OnboardNet:
         np.logical_not(ok, out=sc.bad)
         for c, v in enumerate(plan.lost):  # lost or non-finite: the lost reading (i2sl.policy.features.sanitize)
             np.copyto(raw[c], v, where=sc.bad)
-        for c in range(len(plan.lost), raw.shape[0]):  # the own state stays; a non-finite value reads 0
-            np.isfinite(raw[c], out=fin)
-            np.logical_not(fin, out=fin)
-            np.copyto(raw[c], np.float32(0.0), where=fin)
-        if plan.centre is not None:  # the state channels' mean, not folded into the first layer
-            for c, m in enumerate(plan.centre, start=VALID + 1):
-                raw[c] -= m
+        plan.state_channels(raw, fin)  # with the messages: the own state kept, the state channels centred
         if plan.sincos:
             np.sin(raw[AZ], out=sc.sin)
             np.cos(raw[AZ], out=raw[AZ])
@@ -333,16 +327,7 @@ class OnboardNet:
             p = self._scratch[key] = FollowerPlan(self, len(ai))
         raw = p.raw
         raw[...] = readings[hi[0], ai[:, 0]]  # (S, H, C): the leader, then the other followers ascending
-        if p.own is None:
-            ok = np.isfinite(raw, out=p.fin).view(np.uint32)[..., 0] == 0x01010101  # (S, H) all channels finite
-        else:  # the link and message channels decide; the own state stays, a non-finite value reads 0
-            fin = np.isfinite(raw, out=p.fin)
-            ok = fin[..., :OWN.start].all(axis=-1)
-            p.own[~fin[..., OWN]] = 0.0
-        ok &= raw[..., VALID] > 0.5
-        p.link[~ok] = p.lost
-        if p.centre is not None:  # the state channels' mean, not folded into the first layer
-            p.state -= p.centre
+        ok = p.sanitise()  # (S, H) received and finite; lost readings replaced
         if p.sincos:
             np.sin(p.az, out=p.sin)
             np.cos(p.az, out=p.az)

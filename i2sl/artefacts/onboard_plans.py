@@ -129,6 +129,18 @@ class SetPlan:
         self.lost = (float(net.floor_dbm),) + (0.0,) * (min(net.raw_channels, OWN.start) - 1)
         self.centre = state_means(net)  # subtracted from raw channels 4..11 (None: 4 channels)
 
+    def state_channels(self, raw: np.ndarray, fin: np.ndarray) -> None:
+        """With the messages, in place on the fast path's (C, H, S, B) raw channels (already sanitised
+        in 0..7): a non-finite own-state value reads 0 (it survives a lost reading), and the 8 state
+        channels lose their training mean (:func:`fold_first_layers`). ``fin`` (H, S, B) is scratch."""
+        for c in range(len(self.lost), raw.shape[0]):
+            np.isfinite(raw[c], out=fin)
+            np.logical_not(fin, out=fin)
+            np.copyto(raw[c], np.float32(0.0), where=fin)
+        if self.centre is not None:
+            for c, m in enumerate(self.centre, start=VALID + 1):
+                raw[c] -= m
+
 
 class SetScratch:
     """Buffers of the fast path for one (slots S, rows B) shape."""
@@ -184,3 +196,20 @@ class FollowerPlan:
         self.lost[RSS] = net.floor_dbm
         self.centre = state_means(net)  # subtracted from raw channels 4..11 (None: 4 channels)
         self.state = self.raw[..., VALID + 1:] if c > VALID + 1 else None  # (S, H, 8) a view
+
+    def sanitise(self) -> np.ndarray:
+        """(S, H) bool, the readings in :attr:`raw` that arrived valid and finite; in place, the others
+        replaced by the lost value, and with the messages the own state kept (0 if not finite) and the
+        8 state channels centred (i2sl.policy.features.sanitize)."""
+        raw = self.raw
+        if self.own is None:
+            ok = np.isfinite(raw, out=self.fin).view(np.uint32)[..., 0] == 0x01010101  # all 4 channels finite
+        else:  # the link and message channels decide
+            fin = np.isfinite(raw, out=self.fin)
+            ok = fin[..., :OWN.start].all(axis=-1)
+            self.own[~fin[..., OWN]] = 0.0
+        ok &= raw[..., VALID] > 0.5
+        self.link[~ok] = self.lost
+        if self.centre is not None:
+            self.state -= self.centre
+        return ok
