@@ -7,14 +7,33 @@ The code a flight controller would run, fed the follower windows the numpy runne
 from __future__ import annotations
 
 import ctypes
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from i2sl.artefacts.layout import C_HEADER, C_LIBRARY
-from i2sl.artefacts.runner import ExportedRunner
-from i2sl.contracts.readings import ReadingWindow
+from i2sl.artefacts.runner import ExportedRunner, check_channels
+from i2sl.contracts.readings import ReadingWindow, channel_count
 from i2sl.errors import UserError
+
+
+def load_library(library: str | Path) -> ctypes.CDLL:
+    """The shared library at ``library``, loaded from a private copy (deleted once loaded).
+
+    glibc's dlopen hands back an already loaded library of the same path name, so a library
+    rebuilt at a path this process loaded before (another export in the same directory, a test
+    after another) would otherwise be the old code, reading windows of its own layout.
+    """
+    data = Path(library).read_bytes()
+    fd, tmp = tempfile.mkstemp(prefix="i2sl-c-", suffix=".so")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        return ctypes.CDLL(tmp)
+    finally:
+        os.unlink(tmp)
 
 
 def _defines(header: Path) -> dict[str, str]:
@@ -30,7 +49,7 @@ class CController(ExportedRunner):
     what = "C controller"
 
     def __init__(self, library: str | Path, header: str | Path) -> None:
-        self.lib = ctypes.CDLL(str(library))
+        self.lib = load_library(library)
         self.lib.i2sl_decide_batch.restype = ctypes.c_int32
         self.lib.i2sl_decide_batch.argtypes = [ctypes.c_void_p, ctypes.c_int32, ctypes.c_int32, ctypes.c_void_p]
         d = _defines(Path(header))
@@ -38,8 +57,13 @@ class CController(ExportedRunner):
             self.history, self.slots = int(d["I2SL_HISTORY"]), int(d["I2SL_SLOTS"])
             self.vmax_ms, self.floor_dbm = float(d["I2SL_VMAX_MS"].rstrip("f")), float(d["I2SL_FLOOR_DBM"].rstrip("f"))
             self.followers = int(d["I2SL_TRAINED_FOLLOWERS"])
+            self.raw_channels = int(d["I2SL_CHANNELS"])  # 4, or 12 with the messages
         except KeyError as exc:
             raise UserError(f"{header}: no {exc} (export it again: `i2sl export format=c`)") from None
+        if self.raw_channels not in (channel_count(False), channel_count(True)):
+            raise UserError(f"{header}: I2SL_CHANNELS {self.raw_channels}, not 4 or 12 (export it again)")
+        self.messages = self.raw_channels == channel_count(True)
+        self.source = str(header)
         self.kind = "paper" if "I2SL_KIND_PAPER" in d else "set"
         self.baked_vmax_ms = self.vmax_ms  # the bound is in the code
 
@@ -60,8 +84,15 @@ class CController(ExportedRunner):
         return self.slots - 1
 
     def decide(self, slots: np.ndarray) -> np.ndarray:
-        """(B, 3) float32 commands [m/s] of (B, 1 + K, H, 4) slot windows (slot 0 the leader)."""
+        """(B, 3) float32 commands [m/s] of (B, 1 + K, H, C) slot windows (slot 0 the leader).
+
+        The shape is checked before the C code reads the memory: C is the header's I2SL_CHANNELS.
+        """
         r = np.ascontiguousarray(slots, dtype=np.float32)
+        check_channels(r, self.raw_channels, self.source, self.messages)
+        if r.ndim != 4 or r.shape[2] != self.history:
+            raise UserError(f"windows of shape {r.shape}: the C controller takes (B, 1 + K, {self.history}, "
+                            f"{self.raw_channels})")
         b, s = r.shape[0], r.shape[1]
         if s > self.slots:
             raise UserError(f"{s - 1} neighbour slots: the C controller was exported for at most {self.slots - 1}")
