@@ -13,13 +13,16 @@ from i2sl.sim.spawn import spawn
 from i2sl.workflow.build import make_controller, world_from_config
 
 
-def test_the_filters_follow_the_truth_in_a_flight_and_run_through_the_head_start() -> None:
-    cfg = load_config(["platform=crazyflie", "sensor=uwb_twr", "controller=ekf", "swarm.followers=3",
-                       "swarm.spawn=random"])[0]
+def _setup(worlds: int, seed: int, *over: str):  # noqa: ANN202
+    """(cfg, world, controller=ekf, rng, spawn positions) of a uwb_twr Crazyflie run."""
+    cfg = load_config(["platform=crazyflie", "sensor=uwb_twr", "controller=ekf", *over])[0]
     world = world_from_config(cfg)
-    ctrl = make_controller(cfg, world)
-    rng = np.random.default_rng(5)
-    start = spawn(2, cfg.swarm, cfg.sim.takeoff_altitude_m, rng)[0]
+    rng = np.random.default_rng(seed)
+    return cfg, world, make_controller(cfg, world), rng, spawn(worlds, cfg.swarm, cfg.sim.takeoff_altitude_m, rng)[0]
+
+
+def test_the_filters_follow_the_truth_in_a_flight_and_run_through_the_head_start() -> None:
+    cfg, world, ctrl, rng, start = _setup(2, 5, "swarm.followers=3", "swarm.spawn=random")
     errs, seen_at_release = [], []
     release = int(round(cfg.leader.scaled().head_start_s / cfg.sim.control_dt))
 
@@ -90,12 +93,7 @@ def test_the_warm_up_flies_each_velocity_then_its_reverse_and_the_filters_see_it
     assert np.abs(seq.sum(axis=0)).max() < 1e-12  # each velocity, then its reverse: the warm-up returns home
     assert (np.linalg.norm(seq, axis=-1) <= 0.1 + 1e-12).all() and not seq[..., 2].any()
 
-    cfg = load_config(["platform=crazyflie", "sensor=uwb_twr", "controller=ekf", "swarm.followers=2",
-                       "leader.warmup_s=3"])[0]
-    world = world_from_config(cfg)
-    ctrl = make_controller(cfg, world)
-    rng = np.random.default_rng(1)
-    start = spawn(1, cfg.swarm, cfg.sim.takeoff_altitude_m, rng)[0]
+    cfg, world, ctrl, rng, start = _setup(1, 1, "swarm.followers=2", "leader.warmup_s=3")
     seen = []
     ctrl.reset(1)
     run_flights(world, controller_policy(ctrl), start, rng, history=5, max_duration_s=6.0, tail_s=1.0,
