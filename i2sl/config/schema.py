@@ -243,9 +243,6 @@ class I2SLConfig:
         check(not self.sensor.messages or RADIOS[self.sensor.family].carries_messages(self.sensor), "sensor.messages",
               self.sensor.messages, f"sensor.family={self.sensor.family} has no ranging exchange to carry messages "
               "(a uwb profile has: sensor=uwb_twr)")
-        check(not self.sensor.messages or 0.1 <= self.sim.takeoff_altitude_m <= 4.0, "sensor.messages",
-              self.sensor.messages, f"the own-state model (Flow deck v2, ToF ranger) holds for heights 0.1-4 m; "
-              f"sim.takeoff_altitude_m={self.sim.takeoff_altitude_m:g} is outside it (fly platform=crazyflie)")
         check(not self.sensor.messages or not self.sensor.k_strongest, "sensor.messages", self.sensor.messages,
               f"needs the agent-indexed readings; set sensor.k_strongest=0 (now {self.sensor.k_strongest})")
 

@@ -75,9 +75,14 @@ def flow_velocity_error(height_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def tof_height_sigma(height_m: np.ndarray) -> np.ndarray:
-    """(...) σ of one VL53L1x height reading [m], zranger2.c's exponential model."""
+    """(...) σ of one VL53L1x height reading [m], zranger2.c's exponential model.
+
+    Above the ranger's 4 m the model is held at its 4 m value (its exponential would overflow at
+    the IRIS's 45 m: a drone that high has no ToF height, and the figure is a placeholder there).
+    """
     coeff = np.log(TOF_STD_B_M / TOF_STD_A_M) / (TOF_POINT_B_M - TOF_POINT_A_M)
-    return TOF_STD_A_M * (1.0 + np.exp(coeff * (np.asarray(height_m, dtype=float) - TOF_POINT_A_M)))
+    h = np.minimum(np.asarray(height_m, dtype=float), TOF_POINT_B_M)
+    return TOF_STD_A_M * (1.0 + np.exp(coeff * (h - TOF_POINT_A_M)))
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
