@@ -131,7 +131,11 @@ $(RUN)/iter$(1)/evaluate.done: $(RUN)/iter$(1)/train.done $(call conf_of,$(1)) $
 endef
 $(foreach i,$(ITERS),$(eval $(call iteration_rules,$(i),$(call prev,$(i)))))
 
-REPORT_INPUTS := $(foreach i,$(shell seq 1 $(ITERATIONS)),$(RUN)/iter$(i)/train.done $(RUN)/iter$(i)/evaluate.done)
+# Every training before any evaluation: make -j2 starts the ready prerequisite listed first, so a freed
+# slot goes to the next iteration's collect (the critical path) rather than to an earlier evaluation,
+# which fills the other core; the last evaluation first among them.
+REPORT_INPUTS := $(foreach i,$(shell seq 1 $(ITERATIONS)),$(RUN)/iter$(i)/train.done) \
+	$(RUN)/iter$(ITERATIONS)/evaluate.done $(foreach i,$(shell seq 1 $(ITERATIONS)),$(RUN)/iter$(i)/evaluate.done)
 $(RUN)/report.done: $(REPORT_INPUTS) $(call conf_of,1) $(PARAMS) $(REPORT_PARAMS) $(wildcard $(RUN)/specmap.done)
 	@rm -rf $(RUN)/.tmp-report-*
 	$(I2SL) report report.iterations=$(ITERATIONS) report.evals=$(RUN)/eval-iter out=$(RUN)/report $(CHAIN) $(OVR) | tee $@.log

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Generator
 from dataclasses import dataclass
 
 import numpy as np
@@ -142,7 +142,35 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
         on_progress: called with the step index after each step.
         fault: the failed follower of each flight (None: no fault).
     """
-    if world.neighbour_cap and _reads_readings(policy) and not world.sensor.k_strongest:
+    steps = flight_steps(world, start, rng, history=history, max_duration_s=max_duration_s, tail_s=tail_s,
+                         stop_on_collision=stop_on_collision, stop_on_separation=stop_on_separation,
+                         on_step=on_step, on_progress=on_progress, fault=fault, reads_readings=_reads_readings(policy))
+    try:
+        request = next(steps)
+        while True:
+            request = steps.send(policy(*request, rng))
+    except StopIteration as end:
+        return end.value
+
+
+# What the flight loop asks its policy at each released step: the true state and the reading window.
+PolicyRequest = tuple[TruthView, ReadingWindow]
+
+
+def flight_steps(world: World, start: np.ndarray, rng: np.random.Generator, *, history: int, max_duration_s: float,
+                 tail_s: float, stop_on_collision: bool = True, stop_on_separation: bool = True,
+                 on_step: Callable[[StepRecord], None] | None = None,
+                 on_progress: Callable[[int], None] | None = None, fault: Fault | None = None,
+                 reads_readings: bool = False) -> Generator[PolicyRequest, Decision, FlightEnd]:
+    """:func:`run_flights` as a generator: it yields a :data:`PolicyRequest` wherever run_flights calls its
+    policy, is sent the policy's :data:`Decision` back, and returns the :class:`FlightEnd`.
+
+    The caller decides how the policy is asked, so several flights (each with its own world and
+    generator, consumed exactly as in run_flights) can share one controller call per step
+    (:func:`i2sl.rollout.experiment.fly_experiments`). ``reads_readings``: the policy may look at
+    the reading window (see run_flights' refusal under a neighbour cap).
+    """
+    if world.neighbour_cap and reads_readings and not world.sensor.k_strongest:
         raise UserError(f"sensor.k_strongest={world.sensor.k_strongest}: under flocking.max_neighbours="
                         f"{world.flocking.max_neighbours} a sensor-only controller reads its k strongest neighbours; "
                         "set sensor.k_strongest >= 1 (e.g. 8), fly the oracle, or set flocking.max_neighbours=0")
@@ -173,7 +201,7 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
         cmd[:, 0] = lead_cmd
         labels = None
         if k >= release_k:
-            decision = policy(TruthView(pos=state.pos, vel=state.vel), window, rng)
+            decision = yield TruthView(pos=state.pos, vel=state.vel), window
             fol, who = decision[0], decision[1]
             labels = decision[2] if len(decision) > 2 else None
             cmd[:, 1:] = fol

@@ -18,7 +18,12 @@ import pandas as pd
 
 from i2sl.config.schema import I2SLConfig
 from i2sl.rollout.config import ExperimentConfig, LeaderConfig
-from i2sl.rollout.experiment import fly_experiment, fly_experiment_stacked
+from i2sl.rollout.experiment import (
+    fly_experiment,
+    fly_experiment_stacked,
+    fly_experiments,
+    shares_calls,
+)
 from i2sl.rollout.faults import check_fault_time
 from i2sl.rollout.log import FlightLog
 from i2sl.rollout.paths import LEADER_PATHS
@@ -141,54 +146,101 @@ def _record_cell(cfg: I2SLConfig, rows: pd.DataFrame, log: FlightLog, out: Path,
         record.plot_distances(cell / "distances.png", log, 0, title=f"{title} spawn", collision_m=collision_m)
 
 
-def _fly_or_load(cfg: I2SLConfig, exp: str, spawn: str, name: str, out: Path, cell_rel: str, tag: str) -> pd.DataFrame:
-    """The rows of one cell (flown, or from the reference cache), its recordings and figures under
-    ``out / cell_rel``; ``tag`` prefixes titles (the iteration)."""
-    it = cfg.iteration.index
-    cell = out / cell_rel
-    key = (evalcache.cell_key(cell_config(cfg, exp, spawn), name)
-           if cfg.evaluate.cache and name in evalcache.CACHED else None)
-    rows = evalcache.load(cfg.paths.cache_dir(), key, cell) if key else None
+def _cache_key(cfg: I2SLConfig, exp: str, spawn: str, name: str) -> str | None:
+    """The reference cache's key of a cell (None: the cell is not cached)."""
+    return (evalcache.cell_key(cell_config(cfg, exp, spawn), name)
+            if cfg.evaluate.cache and name in evalcache.CACHED else None)
+
+
+def _cached(cfg: I2SLConfig, cell: tuple[str, str, str], out: Path) -> pd.DataFrame | None:
+    """A cell's rows (and files, into its directory) from the reference cache, or None."""
+    exp, spawn, name = cell
+    key = _cache_key(cfg, exp, spawn, name)
+    rows = evalcache.load(cfg.paths.cache_dir(), key, out / _cell_rel(cell)) if key else None
     if rows is not None:  # flown before by this code on this config: the same flights
-        rows["iteration"] = it
-        return rows
-    ccfg, log = fly_cell(cfg, exp, spawn, name)
-    rows = flight_rows(log, cfg.sim.control_dt, iteration=it, controller=name,
-                       experiment=exp, spawn=spawn, sensor=cfg.sensor.profile)
-    _record_cell(cfg, rows, log, out, cell_rel, f"{name} {exp} {spawn}" if key else f"{tag} {name} {exp} {spawn}",
-                 ccfg.sim.collision_distance_m)
-    if key:
-        evalcache.store(cfg.paths.cache_dir(), key, rows, cell)
+        rows["iteration"] = cfg.iteration.index
     return rows
+
+
+def _cell_rel(cell: tuple[str, str, str]) -> str:
+    """A cell's directory under the evaluation's output."""
+    return "-".join(cell)
+
+
+def _fly_group(cfg: I2SLConfig, cells: list[tuple[str, str, str]], out: Path, tag: str) -> list[pd.DataFrame]:
+    """The rows of cells of one controller, each from the reference cache or flown, with its recordings
+    and figures under ``out``; ``tag`` prefixes titles (the iteration).
+
+    The cells to fly share one controller call per step (:func:`fly_experiments`: each cell keeps
+    its own world and generator, so its flights are those it flies alone) when the controller keeps
+    no per-world state; otherwise each flies on its own.
+    """
+    it = cfg.iteration.index
+    rows: list[pd.DataFrame | None] = [_cached(cfg, c, out) for c in cells]
+    todo = [i for i, r in enumerate(rows) if r is None]
+    if not todo:
+        return rows  # type: ignore[return-value]
+    name = cells[todo[0]][2]
+    flying = []
+    for i in todo:
+        exp, spawn, _ = cells[i]
+        ccfg = cell_config(cfg, exp, spawn)
+        world = world_from_config(ccfg)
+        flying.append((ccfg, world, derive_rng(cfg.seed, "evaluate", exp, spawn)))
+    ctrl = make_controller(flying[0][0], flying[0][1], name, iteration=it)
+    if shares_calls(ctrl):
+        logs = fly_experiments([(w, c.experiment, r) for c, w, r in flying], ctrl, cfg.seed)
+    else:  # per-world state: each cell with a controller of its own, one after the other
+        logs = [fly_experiment(w, make_controller(c, w, name, iteration=it), c.experiment, r, cfg.seed)
+                for c, w, r in flying]
+    for i, (ccfg, _, _), log in zip(todo, flying, logs, strict=True):
+        exp, spawn, _ = cells[i]
+        key = _cache_key(cfg, exp, spawn, name)
+        cell_rows_ = flight_rows(log, cfg.sim.control_dt, iteration=it, controller=name,
+                                 experiment=exp, spawn=spawn, sensor=cfg.sensor.profile)
+        _record_cell(cfg, cell_rows_, log, out, _cell_rel(cells[i]),
+                     f"{name} {exp} {spawn}" if key else f"{tag} {name} {exp} {spawn}", ccfg.sim.collision_distance_m)
+        if key:
+            evalcache.store(cfg.paths.cache_dir(), key, cell_rows_, out / _cell_rel(cells[i]))
+        rows[i] = cell_rows_
+    return rows  # type: ignore[return-value]
 
 
 def cell_rows(cfg: I2SLConfig, cell: tuple[str, str, str], out: Path) -> pd.DataFrame:
     """One (experiment, spawn, controller) cell's rows, its recordings and figures under ``out``
     (what a cell job of ``i2sl evaluate hydra/launcher=...`` runs)."""
-    exp, spawn, name = cell
-    return _fly_or_load(cfg, exp, spawn, name, out, f"{exp}-{spawn}-{name}", f"iteration {cfg.iteration.index}")
+    return _fly_group(cfg, [cell], out, f"iteration {cfg.iteration.index}")[0]
 
 
 CellsVia = Callable[[list[tuple[str, str, str]], Path], list[pd.DataFrame]]
 
 
 def _fly_cells(cfg: I2SLConfig, cells: list[tuple[str, str, str]], out: Path, it: int, via: CellsVia | None = None):
-    """The rows of every (experiment, spawn, controller) cell, in order: flown here, with
-    ``evaluate.jobs`` > 1 in that many local worker processes (joblib), or by ``via`` (one job per
-    cell through a Hydra launcher). Every cell writes only its own directory and cache entry, and
-    its generator depends only on the seed and the cell, so the rows are the same either way."""
+    """The rows of every (experiment, spawn, controller) cell, in order: flown here, one group of
+    cells per controller (:func:`_fly_group`), with ``evaluate.jobs`` > 1 the groups in that many
+    local worker processes (joblib), or by ``via`` (one job per cell through a Hydra launcher).
+    Every cell writes only its own directory and cache entry, and its generator depends only on
+    the seed and the cell, so the rows are the same either way."""
     if via is not None:
         yield from via(cells, out)
         return
-    if cfg.evaluate.jobs == 1 or len(cells) == 1:
-        for exp, spawn, name in cells:
-            yield _fly_or_load(cfg, exp, spawn, name, out, f"{exp}-{spawn}-{name}", f"iteration {it}")
-        return
-    from joblib import Parallel, delayed
+    names = list(dict.fromkeys(c[2] for c in cells))
+    groups = [[i for i, c in enumerate(cells) if c[2] == n] for n in names]
+    tag = f"iteration {it}"
+    if cfg.evaluate.jobs == 1 or len(groups) == 1:
+        done = (_fly_group(cfg, [cells[i] for i in g], out, tag) for g in groups)
+    else:
+        from joblib import Parallel, delayed
 
-    run = Parallel(n_jobs=min(cfg.evaluate.jobs, len(cells)), backend="loky", return_as="generator")
-    yield from run(delayed(_fly_or_load)(cfg, exp, spawn, name, out, f"{exp}-{spawn}-{name}", f"iteration {it}")
-                   for exp, spawn, name in cells)
+        run = Parallel(n_jobs=min(cfg.evaluate.jobs, len(groups)), backend="loky", return_as="generator")
+        done = run(delayed(_fly_group)(cfg, [cells[i] for i in g], out, tag) for g in groups)
+    got: dict[int, pd.DataFrame] = {}
+    nxt = 0
+    for g, frames in zip(groups, done, strict=True):
+        got.update(zip(g, frames, strict=True))
+        while nxt in got:  # in the cells' order, as soon as each is there
+            yield got.pop(nxt)
+            nxt += 1
 
 
 def _fly_transfer(cfg: I2SLConfig, sim: str, exp: str, spawn: str, out: Path) -> pd.DataFrame:
