@@ -59,12 +59,16 @@ def _columns(rows: int, frows: int, f: int,
 class _ChunkSink:
     """Turns step records into row columns and hands them out every ``chunk_steps`` steps.
 
-    Rows go straight into the chunk's preallocated columns (no per-step lists, no concatenation);
-    a fresh set of columns is allocated per chunk, since the previous one may still be written.
+    Rows go straight into the chunk's preallocated columns (no per-step lists, no concatenation).
+    With ``reuse_columns`` (:func:`collect_batch`), a chunk's columns are reused once its writer is
+    done with them (:meth:`recycle`): a fresh set
+    per chunk cost ten times the copying itself in first-touch page faults (5.5 vs 0.5 ms a step
+    at E = 1024); at most three sets live at once (filling, queued, being written), as before.
     """
 
     def __init__(self, world: World, episode_ids: np.ndarray, chunk_steps: int,
-                 on_chunk: Callable[[Chunk], None], keep: int) -> None:
+                 on_chunk: Callable[[Chunk], None], keep: int, recycle_inline: bool = False) -> None:
+        self.recycle_inline = recycle_inline  # on_chunk is done with a chunk when it returns: reuse its columns
         self.world = world
         self.episode_ids = episode_ids  # (E,) global episode index of each world
         self.chunk_steps = chunk_steps
@@ -81,6 +85,15 @@ class _ChunkSink:
         self.rows = self.frows = 0  # rows filled in the current chunk
         self.keep = keep  # the first `keep` worlds are also kept whole (for recordings)
         self.kept: list[StepRecord] = []
+        self.free: queue.SimpleQueue = queue.SimpleQueue()  # column sets written out, to fill again
+        self.handed: dict[int, tuple[dict, dict]] = {}  # id(chunk) -> its column sets, until recycled
+
+    def recycle(self, chunk: Chunk) -> None:
+        """``chunk`` has been written and is dropped: its columns may take the next chunk's rows
+        (called by the writer thread; any thread may call it)."""
+        cols = self.handed.pop(id(chunk), None)
+        if cols is not None:
+            self.free.put(cols)
 
     def __call__(self, rec: StepRecord) -> None:
         if self.keep:
@@ -99,8 +112,11 @@ class _ChunkSink:
             raise UserError(f"flocking.max_neighbours={self.world.flocking.max_neighbours}: collection stores every "
                             "follower's readings of every agent; set flocking.max_neighbours=0 to collect")
         if self.samples is None:
-            self.samples, self.flight = _columns(self.chunk_steps * e * f, self.chunk_steps * e * n, f,
-                                                 self.episode_ids.dtype)
+            try:
+                self.samples, self.flight = self.free.get_nowait()
+            except queue.Empty:
+                self.samples, self.flight = _columns(self.chunk_steps * e * f, self.chunk_steps * e * n, f,
+                                                     self.episode_ids.dtype)
         assert self.flight is not None
         every = live.size == e
         sel = slice(None) if every else live
@@ -141,9 +157,12 @@ class _ChunkSink:
         assert self.samples is not None and self.flight is not None
         chunk = Chunk(samples={k: v[:self.rows] for k, v in self.samples.items()},
                       flight={k: v[:self.frows] for k, v in self.flight.items()})
+        self.handed[id(chunk)] = (self.samples, self.flight)
         self.samples = self.flight = None
         self.steps = self.rows = self.frows = 0
         self.on_chunk(chunk)
+        if self.recycle_inline:
+            self.recycle(chunk)
 
 
 class _Writer:
@@ -153,8 +172,10 @@ class _Writer:
     core. An error in ``on_chunk`` stops the collection at the next chunk and is raised there.
     """
 
-    def __init__(self, on_chunk: Callable[[Chunk], None], depth: int = 1) -> None:
+    def __init__(self, on_chunk: Callable[[Chunk], None], depth: int = 1,
+                 written: Callable[[Chunk], None] | None = None) -> None:
         self.on_chunk = on_chunk
+        self.written = written  # told of each chunk once on_chunk is done with it
         self.queue: queue.Queue[Chunk | None] = queue.Queue(maxsize=depth)
         self.error: BaseException | None = None
         self.cancel = False
@@ -171,6 +192,10 @@ class _Writer:
                     self.on_chunk(chunk)
                 except BaseException as exc:  # noqa: BLE001 - handed to the simulating thread
                     self.error = exc
+                else:
+                    if self.written is not None:
+                        self.written(chunk)
+            del chunk  # the writer keeps no reference to a chunk it finished
 
     def _raise(self) -> None:
         if self.error is not None:
@@ -206,7 +231,7 @@ def collect_fault(cfg: FaultsConfig, worlds: int, followers: int, rng: np.random
 def collect_batch(world: World, policy: FollowerPolicy, episode_ids: np.ndarray, rng: np.random.Generator, *,
                   history: int, max_duration_s: float, chunk_steps: int, on_chunk: Callable[[Chunk], None],
                   keep: int = 0, on_progress: Callable[[int], None] | None = None,
-                  background: bool = True) -> list[StepRecord]:
+                  background: bool = True, reuse_columns: bool = False) -> list[StepRecord]:
     """Fly one batch of collection episodes (one world each) and stream their rows.
 
     An episode ends on collision, separation or its time limit (``max_duration_s``). With
@@ -226,14 +251,19 @@ def collect_batch(world: World, policy: FollowerPolicy, episode_ids: np.ndarray,
         on_progress: called with the step index.
         background: call ``on_chunk`` on a writer thread (one at a time, in order) while the
             next chunk is simulated; False calls it inline.
+        reuse_columns: ``on_chunk`` keeps nothing of a chunk once it returns (it writes it out), so
+            its columns take a later chunk's rows (no fresh pages per chunk); off, every chunk
+            keeps columns of its own.
 
     Returns:
         the step records of the first ``keep`` worlds.
     """
     start, _ = spawn(episode_ids.size, world.swarm, world.sim.takeoff_altitude_m, rng)
     fault = collect_fault(world.faults, episode_ids.size, world.swarm.followers, rng)
-    writer = _Writer(on_chunk) if background else None
-    sink = _ChunkSink(world, episode_ids, chunk_steps, writer.submit if writer else on_chunk, keep)
+    sink = _ChunkSink(world, episode_ids, chunk_steps, on_chunk, keep, recycle_inline=reuse_columns and not background)
+    writer = _Writer(on_chunk, written=sink.recycle if reuse_columns else None) if background else None
+    if writer is not None:
+        sink.on_chunk = writer.submit
     failed = True
     try:
         run_flights(world, policy, start, rng, history=history, max_duration_s=max_duration_s, tail_s=0.0,

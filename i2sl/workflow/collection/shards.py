@@ -185,7 +185,7 @@ def collect_shard(cfg: I2SLConfig, shard: int, staging: Path, key: str, *, tools
                 keep = min(cfg.collect.rrd_episodes, len(ids)) if (rrd_dir is not None and shard == 0 and b == 0) else 0
                 kept = collect_batch(tools.world, policy, ids, rng, history=history,
                                      max_duration_s=cfg.experiment.max_duration_s, chunk_steps=cfg.collect.chunk_steps,
-                                     on_chunk=write, keep=keep)
+                                     on_chunk=write, keep=keep, reuse_columns=True)  # write keeps no chunk
                 if keep:
                     assert rrd_dir is not None
                     record_episodes(rrd_dir, kept, ids[:keep], it, cfg.seed)
