@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from i2sl.policy.adam import FusedAdam
 from i2sl.policy.config import ModelConfig, TrainerConfig
 from i2sl.policy.features import FeatureLayout, encode
 from i2sl.policy.models import I2SLNet
@@ -173,8 +174,9 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
     del lead, nb
     widx = widx.to(device)
     net.to(device)
-    # fused: one kernel for all parameters (the per-tensor Adam dominated small-batch steps)
-    opt = torch.optim.Adam(net.parameters(), lr=tc.lr, betas=(tc.beta1, tc.beta2), eps=tc.eps, fused=True)
+    # fused: one kernel for all parameters (the per-tensor Adam dominated small-batch steps); torch.optim's
+    # Adam(fused=True) without torch.optim, which imports torch._dynamo (1-2 s of every training process)
+    opt = FusedAdam(net.parameters(), lr=tc.lr, betas=(tc.beta1, tc.beta2), eps=tc.eps)
     result = TrainResult(net=net, train_rows=len(tr_rows), val_rows=len(va_rows))
     # F1 and F2 are separate networks (paper §3.4): each ends with the weights of its own best epoch;
     # training stops when neither has improved for `patience` epochs
@@ -194,8 +196,7 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
         net.train()
         order = tr_t[torch.randperm(len(tr_t))][:per_epoch].to(device)
         for b in range(batches):
-            for group in opt.param_groups:
-                group["lr"] = tc.lr * lr_factor(step, total, tc.warmup_steps, tc.schedule)
+            opt.lr = tc.lr * lr_factor(step, total, tc.warmup_steps, tc.schedule)
             rows = order[b * bs:(b + 1) * bs]
             w = widx[rows]  # (B, H)
             if split:
@@ -219,7 +220,7 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
                 else:
                     loss = (torch.mean((mig.float() - y_m[rows]) ** 2) * 3
                             + torch.mean((rey.float() - y_r[rows]) ** 2) * 3)
-            opt.zero_grad(set_to_none=True)
+            opt.zero_grad()
             loss.backward()
             opt.step()
             step += 1
