@@ -224,7 +224,8 @@ def _fly_cells(cfg: I2SLConfig, cells: list[tuple[str, str, str]], out: Path, it
     if via is not None:
         yield from via(cells, out)
         return
-    names = list(dict.fromkeys(c[2] for c in cells))
+    # the cached controllers' groups first: a later iteration's evaluation started meanwhile finds them sooner
+    names = sorted(dict.fromkeys(c[2] for c in cells), key=lambda n: n not in evalcache.CACHED)
     groups = [[i for i, c in enumerate(cells) if c[2] == n] for n in names]
     tag = f"iteration {it}"
     if cfg.evaluate.jobs == 1 or len(groups) == 1:
