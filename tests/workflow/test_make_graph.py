@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -187,3 +188,13 @@ def test_make_specmap_maps_the_last_model_and_the_next_report_shows_it(killed_an
     assert [r["command"] for r in chain.records()[n:]] == ["specmap", "report"]
     assert "## Sensor-spec map" in (chain.run / "report" / "report.md").read_text()
     assert (chain.run / "report" / "heatmap_inverted.png").is_file()
+
+
+def test_every_training_is_listed_before_any_evaluation(tmp_path: Path) -> None:
+    # make -j2 starts the ready target listed first: a freed slot goes to the next collection (the
+    # critical path), not to an earlier evaluation; the last evaluation leads the others
+    chain = Chain(tmp_path)
+    dry = chain.make("-n", "all", "ITERATIONS=3").stdout
+    steps = re.findall(r"i2sl (train|evaluate) iteration=(\d)", dry)
+    assert steps == [("train", "1"), ("train", "2"), ("train", "3"),
+                     ("evaluate", "3"), ("evaluate", "1"), ("evaluate", "2")]
