@@ -47,9 +47,11 @@ def fly_experiment(world: World, controller: TruthController | ReadingsControlle
 
 def shares_calls(controller: TruthController | ReadingsController) -> bool:
     """Whether one instance of ``controller`` may fly several experiments' worlds in one call per step:
-    it keeps no per-world state (its ``reset`` is the interface's no-op), so every row of its answer
-    depends only on that row's input."""
-    return type(controller).reset in (TruthController.reset, ReadingsController.reset)
+    it keeps no per-world state (its ``reset`` and ``observe`` are the interface's no-ops), so every row
+    of its answer depends only on that row's input."""
+    kind = type(controller)
+    return (kind.reset in (TruthController.reset, ReadingsController.reset)
+            and getattr(kind, "observe", ReadingsController.observe) is ReadingsController.observe)
 
 
 def fly_experiments(cells: list[tuple[World, ExperimentConfig, np.random.Generator]],
@@ -84,7 +86,8 @@ def fly_experiments(cells: list[tuple[World, ExperimentConfig, np.random.Generat
         flights.append(flight_steps(world, start, rng, history=history, max_duration_s=exp.max_duration_s,
                                     tail_s=exp.tail_s, stop_on_collision=exp.stop_on_collision,
                                     stop_on_separation=exp.stop_on_separation, on_step=sink,
-                                    on_progress=on_progress, fault=fault, reads_readings=policy.reads_readings))
+                                    on_progress=on_progress, fault=fault, reads_readings=policy.reads_readings,
+                                    observe=getattr(policy, "observe", None)))
         sinks.append(sink)
         seeds_of.append(seeds)
         faults.append(fault)

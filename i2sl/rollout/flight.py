@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from i2sl.contracts.controllers import ReadingsController, TruthController, TruthView
-from i2sl.contracts.readings import ReadingWindow
+from i2sl.contracts.readings import ReadingWindow, lose
 from i2sl.errors import UserError
 from i2sl.flocking.relative import FlockingCommand
 from i2sl.rollout.dagger import EXPERT, HOLD, LEARNER
@@ -42,6 +42,8 @@ def controller_policy(controller: TruthController | ReadingsController) -> Follo
         return cmd, np.full(cmd.shape[:2], code, dtype=np.int8), lab
 
     policy.reads_readings = code == LEARNER  # type: ignore[attr-defined]
+    if isinstance(controller, ReadingsController):
+        policy.observe = controller.observe  # type: ignore[attr-defined]
     return policy
 
 
@@ -52,16 +54,28 @@ def _reads_readings(policy: FollowerPolicy) -> bool:
 
 
 def silence(readings: np.ndarray, failed: np.ndarray, floor_dbm: float) -> np.ndarray:
-    """Readings (E, F, N, 4) with every follower's reading of a failed follower lost.
+    """Readings (E, F, N, C) with every follower's reading of a failed follower lost.
 
     ``failed`` (E, F) marks the failed followers (agent j + 1); a lost reading carries the
-    sensitivity floor ``floor_dbm`` [dBm] as RSS, zero angles and valid 0 (i2sl.contracts.readings).
+    sensitivity floor ``floor_dbm`` [dBm] as RSS, zero angles, valid 0 and no message; the
+    receiver's own state stays (:func:`i2sl.contracts.readings.lose`).
     """
-    out = readings.copy()
     gone = np.concatenate([np.zeros((failed.shape[0], 1), dtype=bool), failed], axis=1)  # (E, N) transmitters
-    lost = np.broadcast_to(gone[:, None, :], out.shape[:3])  # (E, F, N)
-    out[lost] = np.array([floor_dbm, 0.0, 0.0, 0.0], dtype=out.dtype)
-    return out
+    return lose(readings, np.broadcast_to(gone[:, None, :], readings.shape[:3]), floor_dbm)
+
+
+def warmup_velocity(prev: np.ndarray | None, k: int, period_s: float, dt: float, speed_ms: float, worlds: int,
+                    agents: int, rng: np.random.Generator) -> np.ndarray:
+    """(E, N, 3) Li et al.'s excitation at warm-up step k: a new random horizontal velocity, uniform in
+    the disc of radius ``speed_ms``, at the start of every other period, its reverse in between."""
+    per = max(1, int(round(period_s / dt)))
+    if prev is not None and k % per:
+        return prev
+    if prev is not None and (k // per) % 2:
+        return -prev
+    ang = rng.uniform(0.0, 2 * np.pi, (worlds, agents))
+    rad = speed_ms * np.sqrt(rng.random((worlds, agents)))
+    return np.stack([rad * np.cos(ang), rad * np.sin(ang), np.zeros_like(ang)], axis=-1)
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,7 +88,7 @@ class StepRecord:
         pos: (E, N, 3) positions [m] the commands were computed from.
         vel: (E, N, 3) velocities [m/s].
         cmd: (E, N, 3) velocity setpoints [m/s] (leader from its pilot, followers from the policy).
-        readings: (E, F, N, 4) float32 readings at this step.
+        readings: (E, F, N, C) float32 readings at this step.
         executed_by: (E, F) int8 EXPERT / LEARNER / HOLD.
         alive: (E,) bool, the flight is still going at this step.
         metrics: per-step metrics, each (E,).
@@ -144,7 +158,8 @@ def run_flights(world: World, policy: FollowerPolicy, start: np.ndarray, rng: np
     """
     steps = flight_steps(world, start, rng, history=history, max_duration_s=max_duration_s, tail_s=tail_s,
                          stop_on_collision=stop_on_collision, stop_on_separation=stop_on_separation,
-                         on_step=on_step, on_progress=on_progress, fault=fault, reads_readings=_reads_readings(policy))
+                         on_step=on_step, on_progress=on_progress, fault=fault, reads_readings=_reads_readings(policy),
+                         observe=getattr(policy, "observe", None))
     try:
         request = next(steps)
         while True:
@@ -161,14 +176,16 @@ def flight_steps(world: World, start: np.ndarray, rng: np.random.Generator, *, h
                  tail_s: float, stop_on_collision: bool = True, stop_on_separation: bool = True,
                  on_step: Callable[[StepRecord], None] | None = None,
                  on_progress: Callable[[int], None] | None = None, fault: Fault | None = None,
-                 reads_readings: bool = False) -> Generator[PolicyRequest, Decision, FlightEnd]:
+                 reads_readings: bool = False,
+                 observe: Callable[[ReadingWindow], None] | None = None) -> Generator[PolicyRequest, Decision, FlightEnd]:
     """:func:`run_flights` as a generator: it yields a :data:`PolicyRequest` wherever run_flights calls its
     policy, is sent the policy's :data:`Decision` back, and returns the :class:`FlightEnd`.
 
     The caller decides how the policy is asked, so several flights (each with its own world and
     generator, consumed exactly as in run_flights) can share one controller call per step
     (:func:`i2sl.rollout.experiment.fly_experiments`). ``reads_readings``: the policy may look at
-    the reading window (see run_flights' refusal under a neighbour cap).
+    the reading window (see run_flights' refusal under a neighbour cap); ``observe``: the policy's
+    hook for the steps where the followers do not decide (its ``observe``), called here.
     """
     if world.neighbour_cap and reads_readings and not world.sensor.k_strongest:
         raise UserError(f"sensor.k_strongest={world.sensor.k_strongest}: under flocking.max_neighbours="
@@ -180,8 +197,10 @@ def flight_steps(world: World, start: np.ndarray, rng: np.random.Generator, *, h
                        gap_m=world.swarm.path_clearance_m)
     buffer = world.receiver(history)  # every reading, or the leader and the k strongest (sensor.k_strongest)
     dt = world.sim.control_dt
-    release_k = int(round(world.leader.head_start_s / dt))
-    max_k = int(round(max_duration_s / dt))
+    warm_k = int(round(world.leader.warmup_s / dt))  # Li et al.'s excitation first (0: none)
+    release_k = warm_k + int(round(world.leader.head_start_s / dt))
+    max_k = int(round(max_duration_s / dt)) + warm_k
+    excite = None  # (E, N, 3) the warm-up velocity of this period
     alive = np.ones(e, dtype=bool)
     steps = np.zeros(e, dtype=np.int64)
     reason = np.full(e, "time", dtype=object)
@@ -192,21 +211,27 @@ def flight_steps(world: World, start: np.ndarray, rng: np.random.Generator, *, h
         raise UserError("faults.radio_on=false needs the agent-indexed readings; set flocking.max_neighbours=0")
     for k in range(max_k):
         failed = fault.failed(k * dt, n - 1) if fault is not None else None  # (E, F) bool
-        readings, sensor_state = world.sense_step(state.pos, sensor_state, rng)  # (E, F, N, 4), fresh each step
+        readings, sensor_state = world.sense_step(state.pos, sensor_state, rng, state.vel)  # (E, F, N, C), fresh each step
         if failed is not None and not fault.radio_on and failed.any():
             readings = silence(readings, failed, world.sensor.sensitivity_dbm)
         window = buffer.push(readings, world.link_ids(state.pos) if world.sensor.k_strongest else None)
-        pilot, lead_cmd = pilot_command(pilot, state.pos[:, 0, :])
         cmd = np.zeros((e, n, 3))
-        cmd[:, 0] = lead_cmd
+        if k < warm_k:  # every agent flies the excitation; the pilot has not started
+            excite = warmup_velocity(excite, k, world.leader.warmup_period_s, dt, world.leader.warmup_speed_ms, e, n, rng)
+            cmd[:] = excite
+        else:
+            pilot, lead_cmd = pilot_command(pilot, state.pos[:, 0, :])
+            cmd[:, 0] = lead_cmd
         labels = None
         if k >= release_k:
             decision = yield TruthView(pos=state.pos, vel=state.vel), window
             fol, who = decision[0], decision[1]
             labels = decision[2] if len(decision) > 2 else None
             cmd[:, 1:] = fol
-        else:  # the leader's head start: followers hover and gather readings
+        else:  # the warm-up and the leader's head start: followers do not decide, they gather readings
             who = np.full((e, n - 1), HOLD, dtype=np.int8)
+            if observe is not None:  # an estimator keeps running while its follower hovers
+                observe(window)
         if failed is not None and failed.any():  # the failed follower hovers, whatever its controller says
             cmd[:, 1:][failed] = 0.0
             who = np.where(failed, HOLD, who).astype(np.int8)
