@@ -101,3 +101,16 @@ def test_the_warm_up_flies_each_velocity_then_its_reverse_and_the_filters_see_it
     release = int(round((3.0 + cfg.leader.scaled().head_start_s) / cfg.sim.control_dt))
     assert seen[release - 1] == release  # warm-up and head start observed, no command asked yet
     assert len(seen) == int(round((6.0 + 3.0) / cfg.sim.control_dt))  # the warm-up adds to the flight's time
+
+
+@pytest.mark.parametrize(("over", "flown"), [
+    ([], ["learned", "oracle", "inverted", "il4mrc"]),  # the paper radio: as asked
+    (["platform=crazyflie"], ["learned", "oracle", "inverted", "il4mrc"]),  # PDoA angles, no messages
+    (["platform=crazyflie", "sensor=uwb_twr"], ["learned", "oracle", "ekf", "il4mrc"]),  # range only, messages
+    (["platform=crazyflie", "sensor=uwb_twr", "sensor.messages=false"], ["learned", "oracle", "il4mrc"]),
+])
+def test_a_comparison_flies_the_baselines_its_radio_allows(over, flown) -> None:
+    from i2sl.config.controllers import for_radio
+
+    cfg = load_config(over)[0]
+    assert for_radio(["learned", "oracle", "inverted", "il4mrc"], cfg.sensor) == flown

@@ -301,8 +301,9 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
             ``out``, and returns their rows in order (cluster jobs; the transfer cells fly here).
     """
     it = cfg.iteration.index
-    flown = for_radio(list(cfg.evaluate.controllers), cfg.sensor)  # inverted needs angles; ekf needs messages
-    if flown != list(cfg.evaluate.controllers):
+    asked = list(cfg.evaluate.controllers)
+    flown = for_radio(asked, cfg.sensor)  # inverted needs angles; ekf needs messages
+    if flown != asked:
         cfg = dataclasses.replace(cfg, evaluate=dataclasses.replace(cfg.evaluate, controllers=flown))
     note = trained_radio(cfg, list(cfg.evaluate.controllers))  # another radio than the model's: a line, recorded
     for exp in cfg.evaluate.experiments:  # a fault after a cell's flight ends fails before any flight
@@ -346,6 +347,8 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
               "cells": json.loads(summary.to_json(orient="records"))}
     if not tsum.empty:
         result["transfer"] = json.loads(json.dumps(transfer_result(tsum), default=float))
+    if flown != asked:  # said in summary.json: which controllers this radio changed
+        result["controllers_for_radio"] = {"asked": asked, "flown": flown, "sensor": cfg.sensor.profile}
     if note is not None:
         result["trained_radio"] = note
     (out / "summary.json").write_text(json.dumps(result, indent=2))
