@@ -29,6 +29,7 @@ from i2sl.sim.spawn import line_spawn
 if TYPE_CHECKING:  # the root schema imports this registry for the names: the types only, no cycle
     from i2sl.config.schema import I2SLConfig
     from i2sl.rollout.world import World
+    from i2sl.sensors.config import SensorConfig
 
 Controller = TruthController | ReadingsController
 BuildController = Callable[["I2SLConfig", "World", int], Controller]  # (config, world, iteration) -> controller
@@ -68,7 +69,7 @@ def _ekf(cfg: I2SLConfig, world: World, iteration: int) -> Controller:
                          history=cfg.model.history, dt_s=cfg.sim.control_dt)
 
 
-def for_radio(names: list[str], sensor: object) -> list[str]:
+def for_radio(names: list[str], sensor: SensorConfig) -> list[str]:
     """The controllers of a comparison (``evaluate.controllers``) that this radio can fly.
 
     Under a range-only radio (``sensor.uwb.angles=false``) the inverted baseline has no angle to
@@ -76,9 +77,9 @@ def for_radio(names: list[str], sensor: object) -> list[str]:
     oracle, so the learned controller is compared with the method the radio was built for.
     """
     out = list(names)
-    if getattr(sensor, "family", "") == "uwb" and not sensor.uwb.angles:  # type: ignore[attr-defined]
+    if sensor.family == "uwb" and not sensor.uwb.angles:
         out = [n for n in out if n != "inverted"]
-    if getattr(sensor, "messages", False) and "ekf" not in out:
+    if sensor.messages and "ekf" not in out:
         at = out.index("oracle") + 1 if "oracle" in out else len(out)
         out.insert(at, "ekf")
     return out

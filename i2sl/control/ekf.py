@@ -104,9 +104,9 @@ class EkfController(ReadingsController):
         grid[:, 1:] = newest
         received = grid[..., VALID] > 0.5
         received[:, 0] = False
-        rng_m = np.where(received, invert_range_m(self.radio, np.where(received, grid[..., RSS], 0.0)), 0.0)
         inputs = EkfInputs(own_vel_mps=rows[..., :2], own_yaw_rate_radps=rows[..., 2], own_height_m=rows[..., 3],
-                           received=received, range_m=rng_m, msg_vel_mps=grid[..., [MSG_VX, MSG_VY]],
+                           received=received, range_m=invert_range_m(self.radio, grid[..., RSS]),  # lost ones: ignored
+                           msg_vel_mps=grid[..., [MSG_VX, MSG_VY]],
                            msg_yaw_rate_radps=grid[..., MSG_YAW_RATE], msg_height_m=grid[..., MSG_HEIGHT])
         self.state = step(self.params, self.state, inputs, self.dt_s)
         self._seen += 1
@@ -137,12 +137,8 @@ class EkfController(ReadingsController):
         out = expert_of_surroundings(self.cfg, Surroundings(rel=rel[:, take, idx], mask=ok[:, take, idx],
                                                             rel_vel=vel[:, take, idx], to_leader=rel[:, :, 0],
                                                             leader_vel=vel[:, :, 0]))
-        mig = out.migration
-        if self._last_mig is not None:
-            mig = np.where(ok[:, :, 0, None], mig, self._last_mig)
-        else:
-            mig = np.where(ok[:, :, 0, None], mig, 0.0)
-        self._last_mig = mig
+        held = self._last_mig if self._last_mig is not None else 0.0  # no usable leader yet: no migration
+        mig = self._last_mig = np.where(ok[:, :, 0, None], out.migration, held)
         return mig, out.reynolds
 
 

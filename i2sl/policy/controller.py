@@ -19,7 +19,7 @@ class LearnedController(ReadingsController):
 
     name = "learned"
 
-    def __init__(self, net: I2SLNet, vmax_ms: float, kind: str = "set") -> None:
+    def __init__(self, net: I2SLNet, vmax_ms: float, kind: str = "set", path: str = "") -> None:
         self.net = net.eval()
         self.vmax = vmax_ms
         self.history = net.layout.history
@@ -27,7 +27,7 @@ class LearnedController(ReadingsController):
         self.followers = net.layout.followers  # the swarm size it was trained for
         self.floor_dbm = net.layout.floor_dbm  # the sensor sensitivity it was trained with [dBm]
         self.messages = net.layout.messages  # it reads the message and own-state channels
-        self.path = ""  # where it was loaded from (named in a refusal)
+        self.path = path  # where it was loaded from (named in a refusal)
 
     @torch.inference_mode()
     def heads(self, window: ReadingWindow) -> tuple[torch.Tensor, torch.Tensor]:
@@ -63,6 +63,4 @@ def load_learned_controller(path: str | Path, vmax_ms: float) -> LearnedControll
     with :attr:`LearnedController.kind`, ``followers`` and ``floor_dbm``).
     """
     net, model_cfg, _ = load_checkpoint(Path(path))
-    ctrl = LearnedController(net, vmax_ms, kind=model_cfg.name)
-    ctrl.path = str(path)
-    return ctrl
+    return LearnedController(net, vmax_ms, kind=model_cfg.name, path=str(path))

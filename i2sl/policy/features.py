@@ -16,10 +16,11 @@ from dataclasses import dataclass
 
 import torch
 
-RSS, AZ, EL, VALID = 0, 1, 2, 3
+from i2sl.contracts.readings import AZ, EL, OWN, RSS, STATE_CHANNELS, VALID, channel_count
+
 ENCODED_CHANNELS = {"raw": 4, "sincos": 5}  # encoded link channels
-STATE = 8  # the message and own-state channels (i2sl.contracts.readings.STATE_CHANNELS), when present
-OWN_FIRST = 8  # raw index of the first own-state channel (i2sl.contracts.readings.OWN)
+STATE = len(STATE_CHANNELS)  # the message and own-state channels, when present
+OWN_FIRST = OWN.start  # raw index of the first own-state channel
 
 
 @dataclass(frozen=True)
@@ -48,7 +49,7 @@ class FeatureLayout:
     @property
     def raw_channels(self) -> int:
         """Raw channels per reading (4, or 12 with messages)."""
-        return 4 + (STATE if self.messages else 0)
+        return channel_count(self.messages)
 
     @property
     def valid_index(self) -> int:

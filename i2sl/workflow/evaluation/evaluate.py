@@ -153,10 +153,8 @@ def _cache_key(cfg: I2SLConfig, exp: str, spawn: str, name: str) -> str | None:
             if cfg.evaluate.cache and name in evalcache.CACHED else None)
 
 
-def _cached(cfg: I2SLConfig, cell: tuple[str, str, str], out: Path) -> pd.DataFrame | None:
-    """A cell's rows (and files, into its directory) from the reference cache, or None."""
-    exp, spawn, name = cell
-    key = _cache_key(cfg, exp, spawn, name)
+def _cached(cfg: I2SLConfig, key: str | None, cell: tuple[str, str, str], out: Path) -> pd.DataFrame | None:
+    """A cell's rows (and files, into its directory) from the reference cache under ``key``, or None."""
     rows = evalcache.load(cfg.paths.cache_dir(), key, out / _cell_rel(cell)) if key else None
     if rows is not None:  # flown before by this code on this config: the same flights
         rows["iteration"] = cfg.iteration.index
@@ -177,7 +175,8 @@ def _fly_group(cfg: I2SLConfig, cells: list[tuple[str, str, str]], out: Path, ta
     no per-world state; otherwise each flies on its own.
     """
     it = cfg.iteration.index
-    rows: list[pd.DataFrame | None] = [_cached(cfg, c, out) for c in cells]
+    keys = [_cache_key(cfg, *c) for c in cells]
+    rows: list[pd.DataFrame | None] = [_cached(cfg, k, c, out) for k, c in zip(keys, cells, strict=True)]
     todo = [i for i, r in enumerate(rows) if r is None]
     if not todo:
         return rows  # type: ignore[return-value]
@@ -196,7 +195,7 @@ def _fly_group(cfg: I2SLConfig, cells: list[tuple[str, str, str]], out: Path, ta
                 for c, w, r in flying]
     for i, (ccfg, _, _), log in zip(todo, flying, logs, strict=True):
         exp, spawn, _ = cells[i]
-        key = _cache_key(cfg, exp, spawn, name)
+        key = keys[i]
         cell_rows_ = flight_rows(log, cfg.sim.control_dt, iteration=it, controller=name,
                                  experiment=exp, spawn=spawn, sensor=cfg.sensor.profile)
         _record_cell(cfg, cell_rows_, log, out, _cell_rel(cells[i]),
