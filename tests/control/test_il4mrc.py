@@ -194,3 +194,19 @@ def test_a_flight_with_il4mrc_runs_and_moves_only_by_its_actions(tmp_path: Path)
     assert isinstance(ctrl, IL4MRCController)
     log = fly_experiment(world, ctrl, cfg.experiment, np.random.default_rng(0), 0)
     assert log.controller == "il4mrc" and np.isfinite(log.pos).all()
+
+
+@pytest.mark.parametrize("channels", [4, 12])
+def test_the_fit_reads_the_radio_channels_of_every_sample_width(channels: int) -> None:
+    """A 12-channel samples table (sensor.messages) gives IL4MRC the same radio rows as its 4-channel part."""
+    import pyarrow as pa
+
+    from i2sl.workflow.training.il4mrc import radio_rows
+
+    rows, f = 5, 3
+    values = np.arange(rows * f * channels, dtype=np.float32).reshape(rows, f, channels)
+    table = pa.table({"leader_obs": pa.FixedSizeListArray.from_arrays(pa.array(values[:, 0].ravel()), channels),
+                      "neighbor_obs": pa.FixedSizeListArray.from_arrays(pa.array(values[:, 1:].ravel()),
+                                                                        channels * (f - 1))})
+    order = np.array([4, 0, 3, 1, 2])
+    np.testing.assert_array_equal(radio_rows(table, f, channels, order), values[order][..., :4])

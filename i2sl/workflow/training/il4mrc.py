@@ -10,7 +10,7 @@ import numpy as np
 from i2sl.artefacts.layout import il4mrc_path
 from i2sl.control.il4mrc import ACTIONS, discretise, features, fit_il4mrc, save_il4mrc
 from i2sl.data.reading import open_version
-from i2sl.data.schema import SAMPLES, followers_of
+from i2sl.data.schema import OBS_CHANNELS, SAMPLES, channels_of, followers_of
 from i2sl.errors import UserError
 from i2sl.policy.windows import sort_rows, split_by_episode, window_index
 from i2sl.sensors.radios import radio_model
@@ -28,6 +28,18 @@ def _fixed(table, name: str, width: int) -> np.ndarray:  # noqa: ANN001 - pyarro
     return col.flatten().to_numpy(zero_copy_only=False).reshape(-1, width)
 
 
+def radio_rows(table, followers: int, channels: int, order: np.ndarray) -> np.ndarray:  # noqa: ANN001 - pyarrow
+    """(R, F, 4) each sample's 4 radio channels, leader first as in flight, rows in ``order``.
+
+    ``channels`` is the samples' width per reading (:func:`i2sl.data.schema.channels_of`); the
+    message and own-state channels after the radio ones are dropped (IL4MRC reads RSS only).
+    """
+    lead = _fixed(table, "leader_obs", channels)[order, :OBS_CHANNELS]  # (R, 4)
+    nb = _fixed(table, "neighbor_obs", channels * (followers - 1))[order]
+    nb = nb.reshape(-1, followers - 1, channels)[..., :OBS_CHANNELS]  # (R, F-1, 4)
+    return np.concatenate([lead[:, None, :], nb], axis=1)
+
+
 def fit_iteration_il4mrc(cfg: I2SLConfig, path: Path) -> dict:
     """Fit IL4MRC on the dataset version ``path`` and save ``models/iter<i>/il4mrc.npz``.
 
@@ -37,16 +49,15 @@ def fit_iteration_il4mrc(cfg: I2SLConfig, path: Path) -> dict:
     ds = open_version(path)
     table = ds.read_table(SAMPLES, columns=COLUMNS)
     f = followers_of(ds.schema(SAMPLES))
+    c = channels_of(ds.schema(SAMPLES))  # 4, or more with the message channels: IL4MRC reads the 4 radio ones
     if table.num_rows == 0:
         raise UserError(f"{path}: the samples table is empty")
     key = {c: table.column(c).to_numpy() for c in ("iteration", "episode", "agent", "step")}
     order = sort_rows(key["iteration"], key["episode"], key["agent"], key["step"])
     key = {c: v[order] for c, v in key.items()}
-    lead = _fixed(table, "leader_obs", 4)[order]  # (R, 4)
-    nb = _fixed(table, "neighbor_obs", 4 * (f - 1))[order].reshape(-1, f - 1, 4)  # (R, F-1, 4)
-    rows = np.concatenate([lead[:, None, :], nb], axis=1)  # (R, F, 4) leader first, as in flight
+    rows = radio_rows(table, f, c, order)  # (R, F, 4)
     command = _fixed(table, "label_command", 3)[order]  # (R, 3) [m/s]
-    del table, lead, nb
+    del table
     icfg = cfg.il4mrc
     win = window_index(key["iteration"], key["episode"], key["agent"], key["step"], icfg.states)  # (R, S)
     rng = derive_rng(cfg.seed, "il4mrc", cfg.iteration.index)
