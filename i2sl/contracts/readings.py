@@ -35,24 +35,33 @@ STATE_CHANNELS = ("msg_vx_mps", "msg_vy_mps", "msg_yaw_rate_radps", "msg_height_
                   "own_vx_mps", "own_vy_mps", "own_yaw_rate_radps", "own_height_m")
 MESSAGE = slice(MSG_VX, MSG_HEIGHT + 1)
 OWN = slice(OWN_VX, OWN_HEIGHT + 1)
+EKF_X, EKF_Y, EKF_SIGMA = 12, 13, 14  # the follower's relative EKF on agent j (relative_ekf)
+EKF_CHANNELS = ("ekf_x_m", "ekf_y_m", "ekf_sigma_m")
+EKF = slice(EKF_X, EKF_SIGMA + 1)
 
 
-def channel_names(messages: bool) -> tuple[str, ...]:
-    """The channels of one reading: the 4 link channels, then with ``messages`` the 8 state channels."""
-    return CHANNELS + STATE_CHANNELS if messages else CHANNELS
+def channel_names(messages: bool, ekf: bool = False) -> tuple[str, ...]:
+    """The channels of one reading: the 4 link channels, then with ``messages`` the 8 state channels,
+    then with ``ekf`` the 3 relative-EKF channels."""
+    if ekf and not messages:
+        raise ValueError("the relative-EKF channels need the message channels")
+    return (CHANNELS + STATE_CHANNELS if messages else CHANNELS) + (EKF_CHANNELS if ekf else ())
 
 
-def channel_count(messages: bool) -> int:
-    """C, the channels of one reading (4, or 12 with ``sensor.messages``)."""
-    return len(channel_names(messages))
+def channel_count(messages: bool, ekf: bool = False) -> int:
+    """C, the channels of one reading (4, 12 with ``sensor.messages``, 15 with the relative EKF too)."""
+    return len(channel_names(messages, ekf))
+
+
+WIDTHS = (len(CHANNELS), len(CHANNELS) + len(STATE_CHANNELS), len(CHANNELS) + len(STATE_CHANNELS) + len(EKF_CHANNELS))
 
 
 def lost_mask(channels: int) -> np.ndarray:
     """(C,) bool, the channels a lost reading clears: the link and message channels, never the own state."""
-    if channels not in (len(CHANNELS), len(CHANNELS) + len(STATE_CHANNELS)):
-        raise ValueError(f"a reading has {len(CHANNELS)} or {len(CHANNELS) + len(STATE_CHANNELS)} channels, not {channels}")
+    if channels not in WIDTHS:
+        raise ValueError(f"a reading has {', '.join(map(str, WIDTHS))} channels, not {channels}")
     mask = np.ones(channels, dtype=bool)
-    mask[OWN.start:OWN.stop] = False
+    mask[OWN.start:] = False
     return mask
 
 

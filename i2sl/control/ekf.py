@@ -88,11 +88,11 @@ class EkfController(ReadingsController):
     def observe(self, window: ReadingWindow) -> None:
         """Feed the newest reading of ``window`` to the filters (called every step, head start included)."""
         r = window.readings
-        if r.shape[-1] != channel_count(True):
+        if r.shape[-1] < channel_count(True):
             raise UserError(refuse_channels("controller=ekf", True))
         if window.ids is not None:
             raise UserError("controller=ekf keeps one filter per agent: fly it with sensor.k_strongest=0")
-        newest = np.asarray(r[:, :, -1], dtype=np.float64)  # (E, F, N, 12)
+        newest = np.asarray(r[:, :, -1, :, :channel_count(True)], dtype=np.float64)  # (E, F, N, 12)
         e, f, n, _ = newest.shape
         if self.state is None:
             self.state = init_state(self.params, e, n)

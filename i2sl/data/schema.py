@@ -24,7 +24,7 @@ from typing import NamedTuple
 import numpy as np
 import pyarrow as pa
 
-from i2sl.contracts.readings import CHANNELS, STATE_CHANNELS
+from i2sl.contracts.readings import CHANNELS, STATE_CHANNELS, WIDTHS
 from i2sl.errors import UserError
 
 SCHEMA_VERSION = "1.2"  # 1.1: flight rows carry their iteration; 1.2: samples carry label_reynolds_sum
@@ -91,7 +91,7 @@ FROM_ID, TO_ID, KIND, RANGE_M, TRUTH_RANGE_M, FPP_DBM = "from_id", "to_id", "kin
 RANGE_KINDS = ("inter", "anchor")  # a range between two robots, or a robot and a fixed anchor
 
 OBS_CHANNELS = len(CHANNELS)  # 4: rss_dbm, azimuth, elevation, valid
-READING_WIDTHS = (OBS_CHANNELS, OBS_CHANNELS + len(STATE_CHANNELS))  # 4, or 12 with the message and own-state channels
+READING_WIDTHS = WIDTHS  # 4, 12 with the message and own-state channels, 15 with the relative EKF's
 VEC = 3  # x, y, z of a velocity
 
 EXECUTED_BY_VALUES = ("expert", "learner", "hold", "blend")  # index = the int8 code in the dictionary
@@ -251,7 +251,7 @@ def samples_schema(followers: int, channels: int = OBS_CHANNELS) -> pa.Schema:
     if followers < 2:
         raise ValueError(f"followers={followers}: must be >= 2 (neighbor_obs needs a neighbour)")
     if channels not in READING_WIDTHS:
-        raise ValueError(f"channels={channels}: a reading has {READING_WIDTHS[0]} or {READING_WIDTHS[1]} channels")
+        raise ValueError(f"channels={channels}: a reading has {', '.join(map(str, READING_WIDTHS))} channels")
     return pa.schema(
         [
             (ITERATION, pa.int16()),

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import torch
 
-from i2sl.contracts.readings import AZ, EL, OWN, RSS, STATE_CHANNELS, VALID, channel_count
+from i2sl.contracts.readings import AZ, EKF_CHANNELS, EL, OWN, RSS, STATE_CHANNELS, VALID, channel_count
 
 ENCODED_CHANNELS = {"raw": 4, "sincos": 5}  # encoded link channels
 STATE = len(STATE_CHANNELS)  # the message and own-state channels, when present
@@ -40,16 +40,18 @@ class FeatureLayout:
     followers: int
     floor_dbm: float
     messages: bool = False
+    ekf: bool = False
 
     @property
     def channels(self) -> int:
         """Encoded channels per reading."""
-        return ENCODED_CHANNELS[self.encoding] + (STATE if self.messages else 0)
+        return (ENCODED_CHANNELS[self.encoding] + (STATE if self.messages else 0)
+                + (len(EKF_CHANNELS) if self.ekf else 0))
 
     @property
     def raw_channels(self) -> int:
-        """Raw channels per reading (4, or 12 with messages)."""
-        return channel_count(self.messages)
+        """Raw channels per reading (4, 12 with messages, 15 with the relative EKF)."""
+        return channel_count(self.messages, self.ekf)
 
     @property
     def valid_index(self) -> int:
@@ -61,6 +63,8 @@ class FeatureLayout:
                "floor_dbm": self.floor_dbm}
         if self.messages:  # absent from the files of models without messages (their bytes unchanged)
             out["messages"] = True
+        if self.ekf:
+            out["ekf"] = True
         return out
 
 

@@ -19,7 +19,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from i2sl.contracts.readings import MESSAGE, OWN, VALID, channel_count
+from i2sl.contracts.readings import (
+    EKF,
+    MESSAGE,
+    MSG_HEIGHT,
+    MSG_VX,
+    MSG_VY,
+    MSG_YAW_RATE,
+    OWN,
+    OWN_HEIGHT,
+    OWN_VX,
+    OWN_VY,
+    OWN_YAW_RATE,
+    RSS,
+    VALID,
+    channel_count,
+)
+from i2sl.estimation.relative_ekf import EkfInputs, RelativeEkfParams, RelativeEkfState, init_state, step
 from i2sl.estimation.own_state import (
     OwnStateEstimate,
     OwnStateNoise,
@@ -41,6 +57,7 @@ class PerceptionState:
 
     radio: SensorState | None
     own: OwnStateNoiseState | None = None
+    ekf: RelativeEkfState | None = None
 
 
 def estimates(noise: OwnStateNoise, state: OwnStateNoiseState | None, pos: np.ndarray, vel: np.ndarray,
@@ -75,3 +92,45 @@ def with_state_channels(readings: np.ndarray, est: OwnStateEstimate) -> np.ndarr
     out[..., MESSAGE] = np.where(got[..., None], sent[:, None, :, :], 0.0)
     out[..., OWN] = sent[:, 1:, None, :]  # follower i is agent i + 1
     return out
+
+
+def ekf_inputs(readings: np.ndarray, range_m: np.ndarray) -> EkfInputs:
+    """The relative filters' inputs of one step from 12-channel readings (E, F, N, >= 12), agent-indexed.
+
+    Row i of the filter grid is agent i as observer; row 0 (the leader) observes nothing here.
+    ``range_m`` (E, F, N) is each reading's range [m] (the radio model's inversion of its RSS).
+    """
+    e, f, n, _ = readings.shape
+    own = readings[:, :, 0]  # (E, F, C): the own-state channels are the same in every slot
+    rows = np.zeros((e, n, 4))
+    rows[:, 1:] = own[..., [OWN_VX, OWN_VY, OWN_YAW_RATE, OWN_HEIGHT]]
+    grid = np.zeros((e, n, n, 4))
+    grid[:, 1:] = readings[..., [MSG_VX, MSG_VY, MSG_YAW_RATE, MSG_HEIGHT]]
+    received = np.zeros((e, n, n), dtype=bool)
+    received[:, 1:] = readings[..., VALID] > 0.5
+    ranges = np.zeros((e, n, n))
+    ranges[:, 1:] = range_m
+    return EkfInputs(own_vel_mps=rows[..., :2], own_yaw_rate_radps=rows[..., 2], own_height_m=rows[..., 3],
+                     received=received, range_m=ranges, msg_vel_mps=grid[..., :2],
+                     msg_yaw_rate_radps=grid[..., 2], msg_height_m=grid[..., 3])
+
+
+def with_ekf_channels(readings: np.ndarray, range_m: np.ndarray, params: RelativeEkfParams,
+                      state: RelativeEkfState | None, dt_s: float) -> tuple[np.ndarray, RelativeEkfState]:
+    """12-channel readings (E, F, N, 12) widened to 15 with each follower's relative EKF on each agent.
+
+    Channels 12..14: the filter's x, y of agent j relative to follower i [m] and its horizontal
+    σ [m], after this step's range; kept when the reading is lost (the filter predicts).
+    """
+    e, f, n, _ = readings.shape
+    if state is None:
+        state = init_state(params, e, n)
+    state = step(params, state, ekf_inputs(readings, range_m), dt_s)
+    out = np.zeros((e, f, n, channel_count(True, True)), dtype=np.float32)
+    out[..., :readings.shape[-1]] = readings
+    mean = state.mean[:, 1:]  # (E, F, N, 3)
+    cov = state.cov[:, 1:]
+    out[..., EKF.start] = mean[..., 0]
+    out[..., EKF.start + 1] = mean[..., 1]
+    out[..., EKF.start + 2] = np.sqrt(np.maximum(cov[..., 0, 0] + cov[..., 1, 1], 0.0))
+    return out, state

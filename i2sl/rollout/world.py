@@ -6,14 +6,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from i2sl.contracts.readings import ReadingWindow
+import os
+
+from i2sl.contracts.readings import RSS, ReadingWindow
 from i2sl.errors import UserError
 from i2sl.estimation.own_state import OwnStateNoise
 from i2sl.flocking.config import FlockingConfig
 from i2sl.physics.interface import Physics, PhysicsFactory, reduced_physics
 from i2sl.rollout.config import LeaderConfig
 from i2sl.rollout.faults import FaultsConfig
-from i2sl.rollout.perception import PerceptionState, estimates, with_state_channels
+from i2sl.rollout.perception import PerceptionState, estimates, with_ekf_channels, with_state_channels
 from i2sl.rollout.receiver import StrongestReceiver
 from i2sl.sensors.config import SensorConfig
 from i2sl.sensors.radios import radio_model, stateful
@@ -22,6 +24,9 @@ from i2sl.sensors.wireless import RadioModel, sense, sense_links
 from i2sl.sim.config import SimConfig, SwarmConfig
 from i2sl.sim.neighbours import Neighbours, nearest
 from i2sl.sim.state import SimParams, SwarmState, make_params
+
+
+_EKF_CHANNELS = os.environ.get("I2SL_EKF_CH") == "1"  # experiment switch
 
 
 @dataclass(frozen=True, slots=True)
@@ -136,7 +141,16 @@ class World:
             raise ValueError("sensor.messages: sense_step needs the true velocities (vel)")
         own, est = estimates(self.own_state, state.own if state is not None else None, pos, vel,
                              self.sim.control_dt, rng)
-        return with_state_channels(readings, est), PerceptionState(radio=radio_state, own=own)
+        full = with_state_channels(readings, est)
+        if not _EKF_CHANNELS:
+            return full, PerceptionState(radio=radio_state, own=own)
+        from i2sl.control.ekf import ekf_params
+        from i2sl.sensors.wireless import invert_range_m
+        u = self.sensor.uwb
+        params = ekf_params(u.range_sigma_m, u.range_bias_m, u.range_bias_per_m)
+        full, ekf = with_ekf_channels(full, invert_range_m(self.radio, full[..., RSS]), params,
+                                      state.ekf if state is not None else None, self.sim.control_dt)
+        return full, PerceptionState(radio=radio_state, own=own, ekf=ekf)
 
 
 class ReadingBuffer:

@@ -68,7 +68,8 @@ def run_train(cfg: I2SLConfig, config: dict, on_batch: Callable[[int, int, int],
     path = require_version(cfg.paths.datasets, cfg.collect.dataset, AGGREGATED, it)
     data, followers = load_training_data(path, split=cfg.model.pooling == "split")
     layout = FeatureLayout(encoding=cfg.model.angle_encoding, history=cfg.model.history, followers=followers,
-                           floor_dbm=cfg.sensor.sensitivity_dbm, messages=data.leader.shape[-1] > 4)
+                           floor_dbm=cfg.sensor.sensitivity_dbm, messages=data.leader.shape[-1] > 4,
+                           ekf=data.leader.shape[-1] > 12)
     init = None
     prev = model_path(cfg.paths.models, it - 1)
     if it >= 2 and cfg.iteration.init_from == "previous" and prev.is_file():
