@@ -58,6 +58,7 @@ class SyntheticRun:
         received: (T, E, N, N) bool, an exchange arrived.
         nis: (T, E, N, N) each range's normalised innovation squared (nan where none).
         final: the filter state after the last step.
+        inputs: the filter's inputs, one per step (to drive another implementation of the filter).
     """
 
     truth_rel_m: np.ndarray
@@ -66,6 +67,7 @@ class SyntheticRun:
     received: np.ndarray
     nis: np.ndarray
     final: relative_ekf.RelativeEkfState
+    inputs: tuple[relative_ekf.EkfInputs, ...]
 
 
 def velocity_schedule(sc: SyntheticScenario, steps: int, rng: np.random.Generator) -> np.ndarray:
@@ -96,7 +98,7 @@ def simulate(params: relative_ekf.RelativeEkfParams, sc: SyntheticScenario, rng:
     noise_state = own_state.init_noise_state(sc.noise, height, rng)
     state = relative_ekf.init_state(params, e, n)
     off = ~np.eye(n, dtype=bool)
-    out_truth, out_est, out_cov, out_rec, out_nis = [], [], [], [], []
+    out_truth, out_est, out_cov, out_rec, out_nis, out_in = [], [], [], [], [], []
     for t in range(steps):
         pos = pos + vel[t] * sc.dt_s  # (E, N, 2)
         noise_state, est = own_state.sample_own_state(sc.noise, noise_state, vel[t], height, np.zeros((e, n)),
@@ -122,8 +124,10 @@ def simulate(params: relative_ekf.RelativeEkfParams, sc: SyntheticScenario, rng:
         out_cov.append(state.cov[..., :2, :2])
         out_rec.append(rec)
         out_nis.append(state.nis)
+        out_in.append(inputs)
     return SyntheticRun(truth_rel_m=np.stack(out_truth), est_rel_m=np.stack(out_est), cov_pos_m2=np.stack(out_cov),
-                        received=np.stack(out_rec), nis=np.stack(out_nis), final=state)
+                        received=np.stack(out_rec), nis=np.stack(out_nis), final=state,
+                        inputs=tuple(out_in))
 
 
 def position_error_m(run: SyntheticRun) -> np.ndarray:
