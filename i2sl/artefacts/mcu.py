@@ -70,7 +70,8 @@ def require_toolchain() -> None:
                         f"(apt-get install {' '.join(APT_PACKAGES)})")
 
 
-def _run(cmd: list[str], what: str, **kw: object) -> subprocess.CompletedProcess:
+def run_tool(cmd: list[str], what: str, **kw: object) -> subprocess.CompletedProcess:
+    """Run one toolchain command; a failure is one :class:`UserError` line naming ``what``."""
     try:
         res = subprocess.run(cmd, capture_output=True, text=True, check=False, **kw)
     except FileNotFoundError:
@@ -103,7 +104,7 @@ class Sizes:
 
 def sizes(path: str | Path) -> Sizes:
     """The Berkeley sizes of an object or ELF file."""
-    out = _run(["arm-none-eabi-size", "-B", str(path)], f"arm-none-eabi-size {path}").stdout.splitlines()
+    out = run_tool(["arm-none-eabi-size", "-B", str(path)], f"arm-none-eabi-size {path}").stdout.splitlines()
     text, data, bss = (int(v) for v in out[1].split()[:3])
     return Sizes(text, data, bss)
 
@@ -140,7 +141,7 @@ def build(c_file: str | Path, out_dir: str | Path) -> McuBuild:
           for n in ("harness", "minimal")),
     ]
     for cmd in steps:
-        _run(cmd, f"{c_file.name}: {' '.join(cmd[:1] + cmd[-3:])}")
+        run_tool(cmd, f"{c_file.name}: {' '.join(cmd[:1] + cmd[-3:])}")
     return McuBuild(out / "harness.elf", out / "minimal.elf", sizes(out / "controller.o"), sizes(out / "minimal.elf"),
                     tuple(" ".join(c) for c in steps))
 
@@ -154,6 +155,37 @@ class McuRun:
     stack_bytes: np.ndarray  # (B,) deepest stack use of the decision [bytes]
     instructions_per_tick: float  # the calibration: 2 x loop passes / their ticks
     command: str  # the QEMU command line, as run
+
+
+def run_image(image: str | Path, payload: bytes, records: int, record_words: int, work_dir: str | Path, *,
+              timeout_s: float = 300.0) -> tuple[np.ndarray, str]:
+    """Run a harness image under QEMU on ``in.bin`` = ``payload``: (out.bin's uint32 words, the command line).
+
+    out.bin must hold the :data:`HEADER_WORDS` header (starting with :data:`MAGIC`) and ``records``
+    records of ``record_words`` words each.
+
+    Raises:
+        UserError: QEMU is missing, times out or exits non-zero, or its output is incomplete.
+    """
+    require_toolchain()
+    work = Path(work_dir)
+    work.mkdir(parents=True, exist_ok=True)
+    (work / "in.bin").write_bytes(payload)
+    (work / "out.bin").unlink(missing_ok=True)
+    cmd = ["qemu-system-arm", *QEMU_ARGS, "-kernel", str(Path(image).resolve())]
+    try:
+        res = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=timeout_s, check=False)
+    except subprocess.TimeoutExpired:
+        raise UserError(f"{image}: qemu-system-arm timed out after {timeout_s:g} s on {records} windows") from None
+    if res.returncode != 0:
+        why = " / ".join((res.stderr + res.stdout).strip().splitlines()[:3]) or "no message"
+        raise UserError(f"{image}: qemu-system-arm exited with code {res.returncode} ({why})")
+    raw = (work / "out.bin").read_bytes() if (work / "out.bin").is_file() else b""
+    words = np.frombuffer(raw[: len(raw) // 4 * 4], np.uint32)
+    want = HEADER_WORDS + record_words * records
+    if words.size != want or words[0] != MAGIC:
+        raise UserError(f"{image}: the harness wrote {len(raw)} bytes, expected {4 * want}")
+    return words, " ".join(cmd)
 
 
 def run_qemu(image: str | Path, slots: np.ndarray, work_dir: str | Path, *, timeout_s: float = 300.0) -> McuRun:
@@ -171,22 +203,8 @@ def run_qemu(image: str | Path, slots: np.ndarray, work_dir: str | Path, *, time
     if r.ndim != 4:
         raise UserError(f"windows of shape {r.shape}: the harness takes (B, 1 + K, H, C)")
     b, s, h, c = r.shape
-    work = Path(work_dir)
-    work.mkdir(parents=True, exist_ok=True)
-    (work / "in.bin").write_bytes(np.array([b, s - 1, h, c], np.int32).tobytes() + r.tobytes())
-    (work / "out.bin").unlink(missing_ok=True)
-    cmd = ["qemu-system-arm", *QEMU_ARGS, "-kernel", str(Path(image).resolve())]
-    try:
-        res = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=timeout_s, check=False)
-    except subprocess.TimeoutExpired:
-        raise UserError(f"{image}: qemu-system-arm timed out after {timeout_s:g} s on {b} windows") from None
-    if res.returncode != 0:
-        why = " / ".join((res.stderr + res.stdout).strip().splitlines()[:3]) or "no message"
-        raise UserError(f"{image}: qemu-system-arm exited with code {res.returncode} ({why})")
-    raw = (work / "out.bin").read_bytes() if (work / "out.bin").is_file() else b""
-    words = np.frombuffer(raw[: len(raw) // 4 * 4], np.uint32)
-    if words.size != HEADER_WORDS + RECORD_WORDS * b or words[0] != MAGIC:
-        raise UserError(f"{image}: the harness wrote {len(raw)} bytes, expected {4 * (HEADER_WORDS + RECORD_WORDS * b)}")
+    words, cmd = run_image(image, np.array([b, s - 1, h, c], np.int32).tobytes() + r.tobytes(), b, RECORD_WORDS,
+                           work_dir, timeout_s=timeout_s)
     empty, passes, once, twice = (int(v) for v in words[2:6])
     if twice <= once:
         raise UserError(f"{image}: SysTick did not advance under QEMU (calibration ticks {once}, {twice})")
@@ -200,7 +218,7 @@ def run_qemu(image: str | Path, slots: np.ndarray, work_dir: str | Path, *, time
         raise UserError(f"{image}: a decision used the whole painted stack ({PAINT_BYTES} bytes)")
     return McuRun(commands=rec[:, :3].copy().view(np.float32), stack_bytes=stack,
                   instructions=(rec[:, 3].astype(np.int64) - empty) * per_tick, instructions_per_tick=per_tick,
-                  command=" ".join(cmd))
+                  command=cmd)
 
 
 def measure(controller: str | Path, slots: np.ndarray, work_dir: str | Path, *, radio: str,
@@ -253,11 +271,11 @@ def measure(controller: str | Path, slots: np.ndarray, work_dir: str | Path, *, 
         "meets_flash": img.image.flash <= FLASH_TARGET_B, "meets_ram_stack": img.image.static_ram + peak <= RAM_TARGET_B,
         "meets_instructions": float(ins.max()) <= INSTRUCTIONS_TARGET,
         "build_commands": list(img.commands), "qemu_command": got.command,
-        "toolchain": _versions(),
+        "toolchain": versions(),
     }
 
 
-def _versions() -> dict:
+def versions() -> dict:
     """The first line of ``--version`` of each tool."""
     out = {}
     for tool in ("arm-none-eabi-gcc", "qemu-system-arm"):

@@ -124,7 +124,20 @@ def mcu_rows(*, controller: str | Path | None = None, windows: int = 300, timeou
             short = (str(work) + "/", str(mcu.source_dir()) + "/")  # the commands as run from their directories
             row["build_commands"] = [_strip(c, short) for c in row["build_commands"]]
             rows.append({"model": name, "weights": weights, "radio": radio, **row})
+        if controller is None:  # Li et al.'s relative EKF beside the networks (its C port, 6 pairs)
+            from i2sl.bench.mcu_ekf import ekf_row
+
+            row = ekf_row(Path(tmp) / "ekf", timeout_s=timeout_s)
+            short = (str(Path(tmp) / "ekf") + "/", str(mcu.source_dir()) + "/", str(_port_dir()) + "/")
+            row["build_commands"] = [_strip(c, short) for c in row["build_commands"]]
+            rows.append(row)
     return rows
+
+
+def _port_dir() -> Path:
+    from i2sl.estimation.relative_ekf_c import source_dir
+
+    return source_dir()
 
 
 def bench_rows(quick: bool = False) -> list[dict]:
@@ -158,8 +171,10 @@ def table(rows: list[dict]) -> str:
     for r in rows:
         met = (f"flash {_yes(r['meets_flash'])}, RAM {_yes(r['meets_ram_stack'])}, "
                f"instructions {_yes(r['meets_instructions'])}")
-        out.append(f"| {r['model']} ({r['kind']}, {r['hidden']} x {r['layers']} {r['activation']}, {r['pooling']}; "
-                   f"{r['parameters']:,} parameters) | {r['flash_b']:,} | {r['static_ram_b']:,} | {r['peak_stack_b']:,} "
+        what = (f"{r['model']} ({r['kind']}, {r['hidden']} x {r['layers']} {r['activation']}, {r['pooling']}; "
+                f"{r['parameters']:,} parameters)" if "pairs" not in r else
+                f"Li et al.'s relative EKF, {r['pairs']} pairs (EKF only, the expert not included)")
+        out.append(f"| {what} | {r['flash_b']:,} | {r['static_ram_b']:,} | {r['peak_stack_b']:,} "
                    f"| {r['ram_stack_b']:,} | {r['instructions_median']:,.0f}, {r['instructions_max']:,.0f} "
                    f"| {r['implied_us_median_168mhz']:,.0f}, {r['implied_us_max_168mhz']:,.0f} "
                    f"| {r['max_abs_diff_vs_host_c']:.1e}{' (bit-equal)' if r['bit_equal_to_host_c'] else ''} | {met} |")
@@ -168,7 +183,8 @@ def table(rows: list[dict]) -> str:
 
 def notes(rows: list[dict]) -> list[str]:
     """The lines under the table: targets, caveat, weights, windows and the commands."""
-    r0 = rows[0]
+    nets = [r for r in rows if "pairs" not in r]
+    r0 = nets[0] if nets else rows[0]
     tools = "; ".join(r0["toolchain"].values())
     lines = [
         f"Targets (issue 18, for the distilled controller): flash <= {mcu.FLASH_TARGET_B:,} B, static RAM + stack "
@@ -191,13 +207,30 @@ def notes(rows: list[dict]) -> list[str]:
                   "message and the follower's own state)" for r in rows if r.get("channels", 4) != 4) + ".",
         "Max |diff| vs host C: the QEMU commands against the same C built with the host gcc (`-std=c99 -O2`, "
         "ISO mode, so no FMA contraction on either side); any difference is libm (newlib vs glibc). "
-        + "; ".join(f"{r['model']} vs the numpy runner {r['max_abs_diff_vs_numpy']:.1e}" for r in rows) + " [m/s].",
+        + "; ".join(f"{r['model']} vs the numpy runner {r['max_abs_diff_vs_numpy']:.1e}" for r in nets) + " [m/s].",
+        *(ekf_note(r) for r in rows if "pairs" in r),
         f"Toolchain: {tools}.",
         "Commands (per model; sources c/ from `i2sl export format=c`, startup, harness and linker script "
         "from i2sl/artefacts/mcu_src/): `" + "`; `".join(r0["build_commands"]) + "`; `"
         + r0["qemu_command"].split(" -kernel ")[0] + " -kernel harness.elf`.",
     ]
     return lines
+
+
+def ekf_note(r: dict) -> str:
+    """The line under the table for the EKF's row: what a decision is, its inputs, its checks, its commands."""
+    return (f"EKF: the C port `i2sl/estimation/c_src/relative_ekf.c` (float32; {r['weights']}), one decision = one "
+            f"`i2sl_ekf_step` over {r['pairs']} pairs and the read-out of each estimate and freshness flag; the expert on "
+            f"the estimates is not in the image. Inputs: {r['sequences']} follower sequences of {r['steps']} steps "
+            f"({r['dt_s']:g} s), every control step of two 25 s `controller=ekf` zigzags under `{r['radio']}` with "
+            f"{r['pairs']} followers (head start included, collisions not stopping them; "
+            f"{100 * r['received_fraction']:.0f} % of the exchanges received), each filter from the prior; median over every decision, "
+            f"{r['instructions_median_all_received']:,.0f} where all {r['pairs']} exchanges arrived, "
+            f"{r['instructions_median_some_lost']:,.0f} where one or more was lost (a lost exchange skips its update). "
+            f"MCU vs host C: {r['max_abs_diff_vs_host_c']:.1e} m{' (bit-equal)' if r['bit_equal_to_host_c'] else ''}; "
+            f"vs the numpy filter (float64) on the same inputs {r['max_abs_diff_vs_numpy']:.1e} m over the flights "
+            f"(freshness flags {'identical' if r['fresh_equal_to_numpy'] else 'different'}). Commands: `"
+            + "`; `".join(r["build_commands"]) + "`; the QEMU command above on this harness.elf (`ekf_harness.c`).")
 
 
 def markdown(rows: list[dict]) -> str:

@@ -101,12 +101,15 @@ def table(res: dict) -> str:
             add("onboard C on the STM32F405 (QEMU netduinoplus2)", "`make mcu`",
                 f"not measured: {r.get('skipped') or r.get('error')}")
             continue
-        add(f"onboard C on the STM32F405 ({r['model']}: {r['hidden']} x {r['layers']})",
-            f"QEMU netduinoplus2 -icount, {r['windows']} recorded windows, {r['neighbours']} neighbours",
+        what = (f"{r['model']}: {r['hidden']} x {r['layers']}" if "pairs" not in r
+                else f"Li et al.'s relative EKF, {r['pairs']} pairs, the expert not included")
+        add(f"onboard C on the STM32F405 ({what})",
+            f"QEMU netduinoplus2 -icount, {r['windows']} recorded {'steps' if 'pairs' in r else 'windows'}, "
+            f"{r['neighbours']} neighbours",
             f"flash {r['flash_b']:,} B, static RAM {r['static_ram_b']:,} B + peak stack {r['peak_stack_b']:,} B; "
             f"{r['instructions_median']:,.0f} instructions/decision median ({r['instructions_max']:,.0f} max, "
             f"~{r['implied_us_median_168mhz']:,.0f} µs at 168 MHz if 1 per cycle: QEMU is not cycle-accurate); "
-            f"max |MCU - host C| {r['max_abs_diff_vs_host_c']:.1e} m/s")
+            f"max |MCU - host C| {r['max_abs_diff_vs_host_c']:.1e} {'m' if 'pairs' in r else 'm/s'}")
     for r in rows["training"]:
         add(f"training F1+F2 ({r['model']} model)", f"batch {r['batch_size']}, {r['train_rows']:,} windows, 1 epoch",
             f"{_n(r['samples_per_s'])} samples/s"

@@ -103,3 +103,35 @@ def test_a_12_channel_controller_on_qemu_matches_the_host_build_and_numpy(slots1
         mcu.run_qemu(img.harness, np.ascontiguousarray(slots12[:2, ..., :4]), tmp_path / "q")
     with pytest.raises(UserError, match="12 channels per reading"):
         mcu.measure(npz, np.ascontiguousarray(slots12[:2, ..., :4]), tmp_path / "m4", radio="uwb_twr")
+
+
+def test_the_relative_ekf_on_qemu_matches_its_host_build_and_the_numpy_filter(tmp_path) -> None:
+    """Li et al.'s EKF (its C port, 6 pairs) on a synthetic flight with losses and outliers, 2 observers x 4 s."""
+    from i2sl.artefacts import mcu_ekf
+    from i2sl.bench.mcu import table
+    from i2sl.estimation import flops, relative_ekf_c, synthetic
+    from i2sl.estimation.relative_ekf import fixed_yaw_params
+
+    params = fixed_yaw_params()
+    sc = synthetic.SyntheticScenario(worlds=1, agents=7, duration_s=4.0, dt_s=0.1, receive_prob=0.8, outlier_rate=0.05)
+    run = synthetic.simulate(params, sc, np.random.default_rng(3))
+    flat = [[relative_ekf_c.flat_inputs(inp, i) for i in (1, 4)] for inp in run.inputs]  # two followers
+    own = np.stack([np.concatenate([o for o, _ in step]) for step in flat])  # (T, 2, 4)
+    links = np.stack([np.concatenate([lk for _, lk in step]) for step in flat])  # (T, 2, 6, 6)
+    row = mcu_ekf.measure(params, own, links, sc.dt_s, tmp_path, timeout_s=120)
+    assert row["pairs"] == 6 and row["windows"] == 2 * 40 and row["fresh_equal_to_numpy"]
+    assert row["max_abs_diff_vs_host_c"] <= mcu_ekf.TOL_HOST
+    ref, _ = relative_ekf_c.numpy_steps(params, own, links, sc.dt_s)  # the row's reference is the filter that flew
+    want = np.stack([run.est_rel_m[:, 0, obs, [j for j in range(7) if j != obs]] for obs in (1, 4)], 1)
+    assert np.abs(ref.rel_m[..., :2] - want).max() < 1e-3  # only the inputs' float32 casts differ
+    assert row["max_abs_diff_vs_numpy"] < 0.05  # from the prior, over a short flight (measured 3e-3 m)
+    assert row["instructions_per_tick"] == pytest.approx(1e9 / mcu.CLOCK_HZ, rel=1e-3)
+    predict_only, all_ranged = 6 * flops.PREDICT_FLOPS, flops.flops_per_decision(6).flops  # 852 and 2,016 FLOPs
+    assert predict_only < row["instructions_min"] < row["instructions_median_some_lost"]
+    assert all_ranged < row["instructions_median_all_received"] <= row["instructions_max"] < 20 * all_ranged
+    assert 0 < row["peak_stack_b"] < 1024 and row["controller_data_b"] == row["controller_bss_b"] == 0
+    assert row["static_ram_b"] > 6 * relative_ekf_c.PAIR_DTYPE.itemsize  # the 6 pairs' state is static
+    assert "EKF only, the expert not included" in table([row])
+    with pytest.raises(UserError, match="exited with code 1"):  # the harness is built for 6 pairs, not 7
+        mcu_ekf.run_qemu(tmp_path / "mcu" / "harness.elf", params, np.zeros((2, 1, 4), np.float32),
+                         np.zeros((2, 1, 7, 6), np.float32), 0.1, tmp_path / "q")
