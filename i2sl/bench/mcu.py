@@ -128,8 +128,9 @@ def mcu_rows(*, controller: str | Path | None = None, windows: int = 300, timeou
             from i2sl.bench.mcu_ekf import ekf_row
 
             row = ekf_row(Path(tmp) / "ekf", timeout_s=timeout_s)
-            short = (str(Path(tmp) / "ekf") + "/", str(mcu.source_dir()) + "/", str(_port_dir()) + "/")
-            row["build_commands"] = [_strip(c, short) for c in row["build_commands"]]
+            short = (str(Path(tmp) / "ekf") + "/", str(mcu.source_dir()) + "/")
+            port = str(_port_dir())  # the port's directory, as the repository names it
+            row["build_commands"] = [_strip(c.replace(port, "i2sl/estimation/c_src"), short) for c in row["build_commands"]]
             rows.append(row)
     return rows
 
@@ -208,11 +209,11 @@ def notes(rows: list[dict]) -> list[str]:
         "Max |diff| vs host C: the QEMU commands against the same C built with the host gcc (`-std=c99 -O2`, "
         "ISO mode, so no FMA contraction on either side); any difference is libm (newlib vs glibc). "
         + "; ".join(f"{r['model']} vs the numpy runner {r['max_abs_diff_vs_numpy']:.1e}" for r in nets) + " [m/s].",
-        *(ekf_note(r) for r in rows if "pairs" in r),
         f"Toolchain: {tools}.",
         "Commands (per model; sources c/ from `i2sl export format=c`, startup, harness and linker script "
         "from i2sl/artefacts/mcu_src/): `" + "`; `".join(r0["build_commands"]) + "`; `"
         + r0["qemu_command"].split(" -kernel ")[0] + " -kernel harness.elf`.",
+        *(ekf_note(r) for r in rows if "pairs" in r),
     ]
     return lines
 

@@ -5,11 +5,13 @@
   height each neighbour sends on the same packets.
 - :mod:`i2sl.estimation.own_state`: the noise of what a follower knows of its own state (velocity
   and height from the Crazyflie's flow deck and Kalman estimator).
+- :mod:`i2sl.estimation.relative_ekf_c`: the filter's C99 float32 port (``c_src/``) for one
+  observer, its host build and ctypes binding (the MCU row of ``make mcu`` cross-compiles it).
 - :mod:`i2sl.estimation.flops`: floating-point operations per EKF decision, for the cost
   comparison with the learned controller.
 - :mod:`i2sl.estimation.synthetic`: a synthetic swarm flying Li et al.'s relative-motion pattern
   through the filter (for the tests and ``bench/ekf_synthetic.py``).
 
-Not yet wired into a controller, radio profile or reading window (see ``docs/ekf.md``). This
-package imports only numpy, :mod:`i2sl.contracts` and :mod:`i2sl.errors`.
+Flown by ``controller=ekf`` (:mod:`i2sl.control.ekf`; see ``docs/ekf.md``). This package imports
+only numpy, the standard library, :mod:`i2sl.contracts` and :mod:`i2sl.errors`.
 """
