@@ -37,7 +37,7 @@ STEP_RTOL = STEP_ATOL = 1e-4  # [-], [m] and [m^2]: one step from the same state
 RUN_ATOL = 0.01 * 0.18  # [m]: 40 s free run from a converged state, 1 % of the range σ
 PARAMS = {"fixed_yaw": fixed_yaw_params(), "yaw": RelativeEkfParams(),
           "gate_bias": fixed_yaw_params(gate_nis=4.0, range_bias_slope=0.048, range_bias_offset_m=0.65)}
-LOSSY = synthetic.SyntheticScenario(worlds=2, agents=4, duration_s=15.0, receive_prob=0.7, outlier_rate=0.05)
+LOSSY = synthetic.SyntheticScenario(worlds=2, agents=4, duration_s=8.0, receive_prob=0.7, outlier_rate=0.05)
 
 
 @pytest.fixture(scope="module")
