@@ -10,7 +10,8 @@ chain the weights are seeded random (``torch.manual_seed(0)``) with a normalisat
 recorded windows: the sizes do not depend on the weight values, the instruction counts only
 through the data-dependent branches of ReLU and of libm (expf, tanhf, cosf, sinf).
 ``--controller`` (``make mcu CONTROLLER=``) measures a controller file instead (e.g.
-``models/iterN/controller_small.npz`` of ``i2sl distill``).
+``models/iterN/controller_small.npz`` of ``i2sl distill``). Without it a last row measures Li et
+al.'s relative EKF, the range-only baseline, through its C port (:mod:`i2sl.bench.mcu_ekf`).
 """
 
 from __future__ import annotations
