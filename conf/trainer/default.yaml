@@ -20,3 +20,5 @@ threads: 1
 # random-spawn d_min at -19 % (8: 0/120, -24 %; 64: -12 % but d_max +19 %, and iteration 4 misses it);
 # under the paper radio and uwb the bar holds as without it (docs/radios.md#learning-under-these-radios-issue-10-item-4).
 repel_weight: 32.0
+# A chase short of its F1 label costs 1 + follow_weight times more (0: off, the paper); see docs/platform.md.
+follow_weight: 0.0

@@ -105,3 +105,10 @@ def trained_radio_note(path: str | Path, trained: dict | None, flown: dict) -> d
     msg = (f"warning: the model {path} was trained under sensor={t_name}; this run flies sensor={f_name}{detail} "
            "(a robustness test, not the radio it learned)")
     return {"trained": t_name, "flown": f_name, "differs": differs, "model": str(path), "message": msg}
+
+
+def refuse_relative_ekf(source: Path) -> str:
+    """The line refusing to export or distill a model that reads the relative-EKF channels."""
+    return (f"{source}: trained with sensor.relative_ekf=true, so it reads the relative EKF's estimates (15 channels "
+            "per reading): its exports would need that filter on board ahead of the network, and no format "
+            "carries it yet (the filter's own C port is i2sl/estimation/c_src/relative_ekf.c); fly it in i2sl")

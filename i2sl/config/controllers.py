@@ -57,7 +57,8 @@ def _inverted(cfg: I2SLConfig, world: World, iteration: int) -> Controller:
 
 
 def _ekf(cfg: I2SLConfig, world: World, iteration: int) -> Controller:
-    from i2sl.control.ekf import EkfController, ekf_params
+    from i2sl.control.ekf import EkfController
+    from i2sl.estimation.relative_ekf import ekf_params
 
     if not cfg.sensor.messages:
         raise UserError(f"controller=ekf needs each neighbour's message and its own state: sensor={cfg.sensor.profile} "

@@ -245,6 +245,9 @@ class I2SLConfig:
               "(a uwb profile has: sensor=uwb_twr)")
         check(not self.sensor.messages or not self.sensor.k_strongest, "sensor.messages", self.sensor.messages,
               f"needs the agent-indexed readings; set sensor.k_strongest=0 (now {self.sensor.k_strongest})")
+        check(not self.sensor.relative_ekf or self.sensor.messages, "sensor.relative_ekf", self.sensor.relative_ekf,
+              "the filter runs on the neighbours' messages and the own state: needs sensor.messages=true "
+              "(sensor=uwb_twr has them)")
 
 
 def register() -> None:

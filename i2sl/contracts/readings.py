@@ -17,6 +17,14 @@ every reading holds 8 more channels, :data:`STATE_CHANNELS`, so C = 12:
   The same in every reading of one follower at one step, and present whether the link was
   received or not (a lost reading keeps them).
 
+With ``sensor.relative_ekf`` (it needs the messages) 3 more, :data:`EKF_CHANNELS`, so C = 15:
+
+- 12 .. 14, follower i's **relative EKF** on agent j (Li et al.'s filter,
+  :mod:`i2sl.estimation.relative_ekf`, run by the follower on channels 0..11 of its readings so
+  far): the estimated x, y of j relative to i [m], world frame (yaw fixed), and the estimate's
+  horizontal σ [m] (sqrt of P_xx + P_yy). A function of the readings, not a measurement: kept
+  when the reading is lost (the filter predicts), at the prior (0, 0, its σ) before any exchange.
+
 Velocities are in the drone's own yaw frame; yaw is fixed in i2sl, so that is the world frame.
 :func:`lost_mask` says which channels a lost reading clears (every consumer sanitises by it).
 """
@@ -79,8 +87,14 @@ def lose(readings: np.ndarray, lost: np.ndarray, floor_dbm: float) -> np.ndarray
     return np.where(clear, lost_reading(c, floor_dbm).astype(readings.dtype), readings)
 
 
-def refuse_channels(path: object, trained_messages: bool) -> str:
+def refuse_channels(path: object, trained_messages: bool, trained_ekf: bool = False, got: int | None = None) -> str:
     """The line refusing a model whose reading channels this run's readings do not have (or have more of)."""
+    if trained_ekf or got == channel_count(True, True):
+        want = channel_count(trained_messages, trained_ekf)
+        return (f"{path}: the model reads {want} channels per reading"
+                f"{' (sensor.relative_ekf=true: the relative EKF estimates too)' if trained_ekf else ''}; these "
+                f"readings have {got if got is not None else 'other'}: fly it with the sensor.messages and "
+                "sensor.relative_ekf it was trained with")
     if trained_messages:
         return (f"{path}: the model reads each neighbour's message and its own state (sensor.messages=true, 12 "
                 "channels per reading); these readings have only the 4 radio channels (fly a profile with messages, "

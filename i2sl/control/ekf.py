@@ -25,16 +25,9 @@ import numpy as np
 
 from i2sl.contracts.controllers import ReadingsController
 from i2sl.contracts.readings import (
-    MSG_HEIGHT,
-    MSG_VX,
-    MSG_VY,
-    MSG_YAW_RATE,
-    OWN_HEIGHT,
     OWN_VX,
     OWN_VY,
-    OWN_YAW_RATE,
     RSS,
-    VALID,
     ReadingWindow,
     channel_count,
     neighbour_index,
@@ -42,12 +35,11 @@ from i2sl.contracts.readings import (
 )
 from i2sl.errors import UserError
 from i2sl.estimation.relative_ekf import (
-    EkfInputs,
     RelativeEkfParams,
     RelativeEkfState,
-    fixed_yaw_params,
     fresh,
     init_state,
+    inputs_from_readings,
     relative_position,
     step,
 )
@@ -93,21 +85,10 @@ class EkfController(ReadingsController):
         if window.ids is not None:
             raise UserError("controller=ekf keeps one filter per agent: fly it with sensor.k_strongest=0")
         newest = np.asarray(r[:, :, -1, :, :channel_count(True)], dtype=np.float64)  # (E, F, N, 12)
-        e, f, n, _ = newest.shape
         if self.state is None:
-            self.state = init_state(self.params, e, n)
-        own = newest[:, :, 0]  # (E, F, 12): the own-state channels are the same in every slot
-        self._own_vel = own[..., [OWN_VX, OWN_VY]]  # (E, F, 2) [m/s]
-        rows = np.zeros((e, n, 4))  # observers on rows: row 0 (the leader) is not flown by this controller
-        rows[:, 1:] = own[..., [OWN_VX, OWN_VY, OWN_YAW_RATE, OWN_HEIGHT]]
-        grid = np.zeros((e, n, n, newest.shape[-1]))
-        grid[:, 1:] = newest
-        received = grid[..., VALID] > 0.5
-        received[:, 0] = False
-        inputs = EkfInputs(own_vel_mps=rows[..., :2], own_yaw_rate_radps=rows[..., 2], own_height_m=rows[..., 3],
-                           received=received, range_m=invert_range_m(self.radio, grid[..., RSS]),  # lost ones: ignored
-                           msg_vel_mps=grid[..., [MSG_VX, MSG_VY]],
-                           msg_yaw_rate_radps=grid[..., MSG_YAW_RATE], msg_height_m=grid[..., MSG_HEIGHT])
+            self.state = init_state(self.params, newest.shape[0], newest.shape[2])
+        self._own_vel = newest[:, :, 0, [OWN_VX, OWN_VY]]  # (E, F, 2) [m/s]: the same in every slot
+        inputs = inputs_from_readings(newest, invert_range_m(self.radio, newest[..., RSS]))  # lost ones: ignored
         self.state = step(self.params, self.state, inputs, self.dt_s)
         self._seen += 1
 
@@ -141,8 +122,3 @@ class EkfController(ReadingsController):
         mig = self._last_mig = np.where(ok[:, :, 0, None], out.migration, held)
         return mig, out.reynolds
 
-
-def ekf_params(range_sigma_m: float, range_bias_m: float = 0.0, range_bias_per_m: float = 0.0) -> RelativeEkfParams:
-    """The filters for i2sl's fixed-yaw flight under a radio of this range error (bias b0 + b1 d, σ)."""
-    return fixed_yaw_params(range_sigma_m=max(range_sigma_m, 1e-3), range_bias_offset_m=range_bias_m,
-                            range_bias_slope=range_bias_per_m)

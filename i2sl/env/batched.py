@@ -12,7 +12,7 @@ from gymnasium import spaces
 from i2sl.config.compose import load_config
 from i2sl.config.schema import I2SLConfig
 from i2sl.contracts.controllers import TruthView
-from i2sl.contracts.readings import STATE_CHANNELS, ReadingWindow, channel_count
+from i2sl.contracts.readings import ReadingWindow, channel_count
 from i2sl.env.reward import RewardConfig, flocking_reward, reward_terms
 from i2sl.errors import UserError
 from i2sl.flocking.controllers import OracleController
@@ -35,14 +35,16 @@ def episode_rng(seed: int, episode: int) -> np.random.Generator:
     return derive_rng(seed, "env", episode)
 
 
-def observation_bounds(slots: int, history: int, messages: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def observation_bounds(slots: int, history: int, messages: bool = False,
+                       ekf: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """(low, high) of one follower's window (slots, H, C) float32: RSS unbounded [dBm], azimuth
     [0, 2 pi], elevation [-pi/2, pi/2], valid [0, 1], and with ``messages`` (C = 12) the 8 message
-    and own-state channels unbounded (i2sl.contracts.readings)."""
-    state = len(STATE_CHANNELS) if messages else 0
+    and own-state channels unbounded, with ``ekf`` (C = 15) the 3 relative-EKF channels too
+    (i2sl.contracts.readings)."""
+    state = channel_count(messages, ekf) - channel_count(False)
     low = np.array([-np.inf, 0.0, -np.pi / 2, 0.0] + [-np.inf] * state, dtype=np.float32)
     high = np.array([np.inf, 2 * np.pi, np.pi / 2, 1.0] + [np.inf] * state, dtype=np.float32)
-    shape = (slots, history, channel_count(messages))
+    shape = (slots, history, channel_count(messages, ekf))
     return np.broadcast_to(low, shape).copy(), np.broadcast_to(high, shape).copy()
 
 
@@ -121,8 +123,8 @@ class BatchedSwarmEnv:
         self.release_k = int(round(w.leader.head_start_s / self.dt))
         self.max_k = int(round(cfg.experiment.max_duration_s / self.dt))
         self.tail_k = int(round(cfg.experiment.tail_s / self.dt))
-        self.channels = channel_count(w.sensor.messages)  # C per reading: 4, or 12 with the messages
-        low, high = observation_bounds(self.slots, self.history, w.sensor.messages)
+        self.channels = channel_count(w.sensor.messages, w.sensor.relative_ekf)  # C per reading: 4, 12 or 15
+        low, high = observation_bounds(self.slots, self.history, w.sensor.messages, w.sensor.relative_ekf)
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
         self.single_action_space = spaces.Box(-self.vmax_ms, self.vmax_ms, shape=(3,), dtype=np.float32)
         self._oracle = OracleController(cfg.flocking) if reward.w_expert > 0 else None

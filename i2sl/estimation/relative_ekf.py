@@ -47,6 +47,17 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from i2sl.contracts.readings import (
+    MSG_HEIGHT,
+    MSG_VX,
+    MSG_VY,
+    MSG_YAW_RATE,
+    OWN_HEIGHT,
+    OWN_VX,
+    OWN_VY,
+    OWN_YAW_RATE,
+    VALID,
+)
 from i2sl.errors import check
 
 STATE_DIM = 3  # [x_ij m, y_ij m, psi_ij rad]
@@ -94,6 +105,12 @@ def fixed_yaw_params(**overrides: object) -> RelativeEkfParams:
     """Params for i2sl's fixed-yaw world-frame flight: psi_ij pinned at 0 with zero variance, yaw rates ignored."""
     return RelativeEkfParams(**{"estimate_yaw": False, "init_yaw_var_rad2": 0.0, "yaw_rate_sigma_radps": 0.0,
                                 **overrides})
+
+
+def ekf_params(range_sigma_m: float, range_bias_m: float = 0.0, range_bias_per_m: float = 0.0) -> RelativeEkfParams:
+    """The filters for i2sl's fixed-yaw flight under a radio of this range error (bias b0 + b1 d, σ)."""
+    return fixed_yaw_params(range_sigma_m=max(range_sigma_m, 1e-3), range_bias_offset_m=range_bias_m,
+                            range_bias_slope=range_bias_per_m)
 
 
 @dataclass(frozen=True, slots=True)
@@ -314,3 +331,25 @@ def relative_position(state: RelativeEkfState) -> np.ndarray:
 def fresh(params: RelativeEkfParams, state: RelativeEkfState) -> np.ndarray:
     """(E, N, N) bool: heard, and an exchange within the last ``stale_after_s`` seconds."""
     return state.heard & (state.age_s <= params.stale_after_s)
+
+
+def inputs_from_readings(readings: np.ndarray, range_m: np.ndarray) -> EkfInputs:
+    """One step's inputs of every follower's filters from its newest readings (E, F, N, >= 12), agent-indexed.
+
+    The readings carry the messages and the own state (:mod:`i2sl.contracts.readings`); ``range_m``
+    (E, F, N) is each reading's range [m] (the radio's inversion of its RSS; ignored where lost).
+    Row 0 of the filter grid, the leader as observer, receives nothing.
+    """
+    e, f, n, _ = readings.shape
+    own = readings[:, :, 0]  # (E, F, C): the own-state channels are the same in every slot
+    rows = np.zeros((e, n, 4))
+    rows[:, 1:] = own[..., [OWN_VX, OWN_VY, OWN_YAW_RATE, OWN_HEIGHT]]
+    grid = np.zeros((e, n, n, 4))
+    grid[:, 1:] = readings[..., [MSG_VX, MSG_VY, MSG_YAW_RATE, MSG_HEIGHT]]
+    received = np.zeros((e, n, n), dtype=bool)
+    received[:, 1:] = readings[..., VALID] > 0.5
+    ranges = np.zeros((e, n, n))
+    ranges[:, 1:] = range_m
+    return EkfInputs(own_vel_mps=rows[..., :2], own_yaw_rate_radps=rows[..., 2], own_height_m=rows[..., 3],
+                     received=received, range_m=ranges, msg_vel_mps=grid[..., :2],
+                     msg_yaw_rate_radps=grid[..., 2], msg_height_m=grid[..., 3])

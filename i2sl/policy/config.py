@@ -68,6 +68,7 @@ class TrainerConfig:
     warm_max_epochs: int = 0  # epoch cap when warm-starting from the previous iteration's model (0: max_epochs)
     close_weight: float = 0.0  # extra loss weight of close encounters: a row whose Reynolds label exceeds close_label_ms weighs 1 + close_weight (0 = off)
     close_label_ms: float = 1.0  # Reynolds-label norm that marks a close encounter [m/s] (reynolds_safe: 3 m^2/s / d, i.e. d < 3 m for one neighbour)
+    follow_weight: float = 0.0  # extra loss on F1 falling short of its label along the label's direction, w * relu(|y| - p . y/|y|)^2 (a follower that may not know where the leader is still chases it at full speed; 0 = off)
     repel_weight: float = 0.0  # extra loss on F2's sum part falling short of its label along the label's direction, w * relu(|y| - p . y/|y|)^2 (risk-averse repulsion; 0 = off); only model.pooling=split has a sum part, other poolings train as with 0
 
     def __post_init__(self) -> None:
@@ -90,6 +91,7 @@ class TrainerConfig:
         check(self.close_weight >= 0, "trainer.close_weight", self.close_weight, "must be >= 0 (0: off)")
         check(self.close_label_ms > 0, "trainer.close_label_ms", self.close_label_ms, "must be > 0")
         check(self.repel_weight >= 0, "trainer.repel_weight", self.repel_weight, "must be >= 0 (0: off)")
+        check(self.follow_weight >= 0, "trainer.follow_weight", self.follow_weight, "must be >= 0 (0: off)")
         check(self.warm_max_epochs >= 0, "trainer.warm_max_epochs", self.warm_max_epochs, "must be >= 0 (0: max_epochs)")
 
     def epochs(self, warm: bool) -> int:

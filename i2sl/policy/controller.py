@@ -27,6 +27,7 @@ class LearnedController(ReadingsController):
         self.followers = net.layout.followers  # the swarm size it was trained for
         self.floor_dbm = net.layout.floor_dbm  # the sensor sensitivity it was trained with [dBm]
         self.messages = net.layout.messages  # it reads the message and own-state channels
+        self.ekf = net.layout.ekf  # and the relative EKF's (sensor.relative_ekf)
         self.path = path  # where it was loaded from (named in a refusal)
 
     @torch.inference_mode()
@@ -36,7 +37,7 @@ class LearnedController(ReadingsController):
         if h != self.history:
             raise ValueError(f"reading window has {h} states, the model needs {self.history}")
         if c != self.net.layout.raw_channels:
-            raise UserError(refuse_channels(self.path or "the learned model", self.messages))
+            raise UserError(refuse_channels(self.path or "the learned model", self.messages, self.net.layout.ekf, c))
         lead = torch.from_numpy(np.ascontiguousarray(window.leader(), dtype=np.float32)).reshape(e * f, h, c)
         nb = np.moveaxis(window.neighbours(), 2, 3)  # (E, F, K, H, C): the other followers, or the k strongest
         nb = torch.from_numpy(np.ascontiguousarray(nb, dtype=np.float32)).reshape(e * f, nb.shape[2], h, c)

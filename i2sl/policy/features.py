@@ -16,7 +16,16 @@ from dataclasses import dataclass
 
 import torch
 
-from i2sl.contracts.readings import AZ, EKF_CHANNELS, EL, OWN, RSS, STATE_CHANNELS, VALID, channel_count
+from i2sl.contracts.readings import (
+    AZ,
+    EKF_CHANNELS,
+    EL,
+    OWN,
+    RSS,
+    STATE_CHANNELS,
+    VALID,
+    channel_count,
+)
 
 ENCODED_CHANNELS = {"raw": 4, "sincos": 5}  # encoded link channels
 STATE = len(STATE_CHANNELS)  # the message and own-state channels, when present

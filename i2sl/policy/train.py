@@ -91,6 +91,15 @@ def _clip(labels: np.ndarray, clip: float) -> np.ndarray:
     return labels * np.minimum(1.0, clip / np.maximum(n, 1e-12))
 
 
+def follow_shortfall(mig: torch.Tensor, n_m: torch.Tensor, u_m: torch.Tensor, rows: torch.Tensor,
+                     tc: TrainerConfig) -> torch.Tensor | float:
+    """(B,) ``follow_weight`` relu(|y| - p . y/|y|)^2: F1's output ``mig`` (B, 3) falling short of its label
+    along the label's direction (a shorter chase loses the leader; a longer one is bounded by vmax). 0 when off."""
+    if tc.follow_weight <= 0:
+        return 0.0
+    return tc.follow_weight * torch.relu(n_m[rows] - (mig.float() * u_m[rows]).sum(-1)) ** 2
+
+
 def close_weights(label_reynolds: np.ndarray, weight: float, threshold_ms: float) -> torch.Tensor:
     """(R,) float32 loss weight per row: 1 + ``weight`` where the Reynolds label (R, 3) [m/s] is longer
     than ``threshold_ms`` (a neighbour close by: the separation term grows as 1/d), else 1."""
@@ -162,6 +171,8 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
     y_m = torch.from_numpy(data.label_migration.astype(np.float32)).to(device)
     y_r = torch.from_numpy(_clip(data.label_reynolds, tc.label_clip_ms).astype(np.float32)).to(device)
     row_w = close_weights(data.label_reynolds, tc.close_weight, tc.close_label_ms).to(device)  # (R,)
+    n_m = y_m.norm(dim=-1)  # (R,) |migration label|
+    u_m = y_m / n_m[:, None].clamp(min=1e-9)  # (R, 3) its direction (0 where the label is 0)
     split = model_cfg.pooling == "split"
     if split:  # F2's sum part and mean part, each against its own label
         if data.label_reynolds_sum is None:
@@ -213,7 +224,7 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
                 with autocast:
                     mig, part_a, part_s = net.split_heads_kmajor(e_lead[w], e_nb[:, w],
                                                                  net.window_received(got, w, rows))
-                err_m = ((mig.float() - y_m[rows]) ** 2).sum(-1)  # (B,)
+                err_m = ((mig.float() - y_m[rows]) ** 2).sum(-1) + follow_shortfall(mig, n_m, u_m, rows, tc)  # (B,)
                 err_r = ((part_a.float() - y_a[rows]) ** 2).sum(-1) + ((part_s.float() - y_s[rows]) ** 2).sum(-1)
                 if tc.repel_weight > 0:  # a repulsion weaker than the label's costs more than a stronger one
                     short = torch.relu(n_s[rows, 0] - (part_s.float() * u_s[rows]).sum(-1))  # (B,)
@@ -230,6 +241,8 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
                 else:
                     loss = (torch.mean((mig.float() - y_m[rows]) ** 2) * 3
                             + torch.mean((rey.float() - y_r[rows]) ** 2) * 3)
+                if tc.follow_weight > 0:
+                    loss = loss + follow_shortfall(mig, n_m, u_m, rows, tc).mean()
             opt.zero_grad()
             loss.backward()
             opt.step()

@@ -1,5 +1,6 @@
 """What a follower perceives at one control step: its radio's readings, plus (``sensor.messages``)
-each neighbour's message on the ranging exchange and its own onboard state estimate.
+each neighbour's message on the ranging exchange and its own onboard state estimate, plus
+(``sensor.relative_ekf``) its relative EKF's estimate of each agent.
 
 The radio (:mod:`i2sl.sensors`) measures the links; the onboard estimator
 (:mod:`i2sl.estimation.own_state`: Flow deck v2 and Kalman figures) gives every drone its own
@@ -10,6 +11,12 @@ velocity, yaw rate and height. This room joins the two, as the drone does:
   0 where the reading is lost;
 - follower i's own estimate sits in channels 8..11 of each of its readings, received or not.
 
+- with ``sensor.relative_ekf``, follower i runs Li et al.'s relative EKF on each agent
+  (:mod:`i2sl.estimation.relative_ekf`, the filter of ``controller=ekf``) on exactly these
+  channels, and channels 12..14 hold its estimate after this step: a recurrent state the window
+  of H readings does not have (a single range carries no bearing; the filter accumulates it
+  from the relative motion).
+
 The leader sends its own estimate too (it flies the same deck). Layout: :mod:`i2sl.contracts.readings`.
 """
 
@@ -19,23 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from i2sl.contracts.readings import (
-    EKF,
-    MESSAGE,
-    MSG_HEIGHT,
-    MSG_VX,
-    MSG_VY,
-    MSG_YAW_RATE,
-    OWN,
-    OWN_HEIGHT,
-    OWN_VX,
-    OWN_VY,
-    OWN_YAW_RATE,
-    RSS,
-    VALID,
-    channel_count,
-)
-from i2sl.estimation.relative_ekf import EkfInputs, RelativeEkfParams, RelativeEkfState, init_state, step
+from i2sl.contracts.readings import EKF_SIGMA, EKF_X, EKF_Y, MESSAGE, OWN, RSS, VALID, channel_count
 from i2sl.estimation.own_state import (
     OwnStateEstimate,
     OwnStateNoise,
@@ -43,7 +34,15 @@ from i2sl.estimation.own_state import (
     init_noise_state,
     sample_own_state,
 )
+from i2sl.estimation.relative_ekf import (
+    RelativeEkfParams,
+    RelativeEkfState,
+    init_state,
+    inputs_from_readings,
+    step,
+)
 from i2sl.sensors.channel import SensorState
+from i2sl.sensors.wireless import RadioModel, invert_range_m
 
 
 @dataclass(frozen=True, slots=True)
@@ -94,27 +93,6 @@ def with_state_channels(readings: np.ndarray, est: OwnStateEstimate) -> np.ndarr
     return out
 
 
-def ekf_inputs(readings: np.ndarray, range_m: np.ndarray) -> EkfInputs:
-    """The relative filters' inputs of one step from 12-channel readings (E, F, N, >= 12), agent-indexed.
-
-    Row i of the filter grid is agent i as observer; row 0 (the leader) observes nothing here.
-    ``range_m`` (E, F, N) is each reading's range [m] (the radio model's inversion of its RSS).
-    """
-    e, f, n, _ = readings.shape
-    own = readings[:, :, 0]  # (E, F, C): the own-state channels are the same in every slot
-    rows = np.zeros((e, n, 4))
-    rows[:, 1:] = own[..., [OWN_VX, OWN_VY, OWN_YAW_RATE, OWN_HEIGHT]]
-    grid = np.zeros((e, n, n, 4))
-    grid[:, 1:] = readings[..., [MSG_VX, MSG_VY, MSG_YAW_RATE, MSG_HEIGHT]]
-    received = np.zeros((e, n, n), dtype=bool)
-    received[:, 1:] = readings[..., VALID] > 0.5
-    ranges = np.zeros((e, n, n))
-    ranges[:, 1:] = range_m
-    return EkfInputs(own_vel_mps=rows[..., :2], own_yaw_rate_radps=rows[..., 2], own_height_m=rows[..., 3],
-                     received=received, range_m=ranges, msg_vel_mps=grid[..., :2],
-                     msg_yaw_rate_radps=grid[..., 2], msg_height_m=grid[..., 3])
-
-
 def with_ekf_channels(readings: np.ndarray, range_m: np.ndarray, params: RelativeEkfParams,
                       state: RelativeEkfState | None, dt_s: float) -> tuple[np.ndarray, RelativeEkfState]:
     """12-channel readings (E, F, N, 12) widened to 15 with each follower's relative EKF on each agent.
@@ -125,12 +103,26 @@ def with_ekf_channels(readings: np.ndarray, range_m: np.ndarray, params: Relativ
     e, f, n, _ = readings.shape
     if state is None:
         state = init_state(params, e, n)
-    state = step(params, state, ekf_inputs(readings, range_m), dt_s)
+    state = step(params, state, inputs_from_readings(readings, range_m), dt_s)
     out = np.zeros((e, f, n, channel_count(True, True)), dtype=np.float32)
     out[..., :readings.shape[-1]] = readings
-    mean = state.mean[:, 1:]  # (E, F, N, 3)
-    cov = state.cov[:, 1:]
-    out[..., EKF.start] = mean[..., 0]
-    out[..., EKF.start + 1] = mean[..., 1]
-    out[..., EKF.start + 2] = np.sqrt(np.maximum(cov[..., 0, 0] + cov[..., 1, 1], 0.0))
+    mean, cov = state.mean[:, 1:], state.cov[:, 1:]  # (E, F, N, 3), (E, F, N, 3, 3): followers observe
+    out[..., EKF_X] = mean[..., 0]
+    out[..., EKF_Y] = mean[..., 1]
+    out[..., EKF_SIGMA] = np.sqrt(np.maximum(cov[..., 0, 0] + cov[..., 1, 1], 0.0))
     return out, state
+
+
+def ekf_channels_over(readings: np.ndarray, radio: RadioModel, params: RelativeEkfParams, dt_s: float) -> np.ndarray:
+    """A logged flight's 12-channel readings (T, F, N, 12) widened to 15, as its followers' filters had them.
+
+    The filters start at their prior at the first step and see the steps in order, exactly as in
+    flight (:func:`with_ekf_channels`); the range is the radio's inversion of each RSS.
+    """
+    out = np.zeros((*readings.shape[:-1], channel_count(True, True)), dtype=np.float32)
+    state = None
+    for t in range(len(readings)):
+        r = readings[t][None]
+        wide, state = with_ekf_channels(r, invert_range_m(radio, r[..., RSS]), params, state, dt_s)
+        out[t] = wide[0]
+    return out

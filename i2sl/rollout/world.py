@@ -6,27 +6,28 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-import os
-
 from i2sl.contracts.readings import RSS, ReadingWindow
 from i2sl.errors import UserError
 from i2sl.estimation.own_state import OwnStateNoise
+from i2sl.estimation.relative_ekf import RelativeEkfParams, ekf_params
 from i2sl.flocking.config import FlockingConfig
 from i2sl.physics.interface import Physics, PhysicsFactory, reduced_physics
 from i2sl.rollout.config import LeaderConfig
 from i2sl.rollout.faults import FaultsConfig
-from i2sl.rollout.perception import PerceptionState, estimates, with_ekf_channels, with_state_channels
+from i2sl.rollout.perception import (
+    PerceptionState,
+    estimates,
+    with_ekf_channels,
+    with_state_channels,
+)
 from i2sl.rollout.receiver import StrongestReceiver
 from i2sl.sensors.config import SensorConfig
 from i2sl.sensors.radios import radio_model, stateful
 from i2sl.sensors.step import sense_step
-from i2sl.sensors.wireless import RadioModel, sense, sense_links
+from i2sl.sensors.wireless import RadioModel, invert_range_m, sense, sense_links
 from i2sl.sim.config import SimConfig, SwarmConfig
 from i2sl.sim.neighbours import Neighbours, nearest
 from i2sl.sim.state import SimParams, SwarmState, make_params
-
-
-_EKF_CHANNELS = os.environ.get("I2SL_EKF_CH") == "1"  # experiment switch
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,6 +63,13 @@ class World:
                    params=params, radio=radio_model(sensor), physics=physics(sim, params),
                    faults=faults if faults is not None else FaultsConfig(),
                    own_state=own_state if own_state is not None else OwnStateNoise())
+
+    @property
+    def ekf_params(self) -> RelativeEkfParams:
+        """The followers' relative filters (``sensor.relative_ekf``): they know their radio's range error,
+        as ``controller=ekf`` does."""
+        u = self.sensor.uwb
+        return ekf_params(u.range_sigma_m, u.range_bias_m, u.range_bias_per_m)
 
     @property
     def neighbour_cap(self) -> int:
@@ -125,7 +133,9 @@ class World:
         Memoryless profiles give exactly :meth:`sense`; stateful ones (per-link shadowing, packet
         clocks, CSI hardware) need every follower's link to every agent. With ``sensor.messages``
         the readings gain the message and own-state channels (:mod:`i2sl.rollout.perception`),
-        drawn after the radio's, from the true velocities ``vel`` (E, N, 3) [m/s].
+        drawn after the radio's, from the true velocities ``vel`` (E, N, 3) [m/s]; with
+        ``sensor.relative_ekf`` also each follower's relative-EKF channels (no draw: a function of
+        the readings so far).
         """
         radio_state = state.radio if state is not None else None
         if not stateful(self.sensor):
@@ -142,13 +152,9 @@ class World:
         own, est = estimates(self.own_state, state.own if state is not None else None, pos, vel,
                              self.sim.control_dt, rng)
         full = with_state_channels(readings, est)
-        if not _EKF_CHANNELS:
+        if not self.sensor.relative_ekf:
             return full, PerceptionState(radio=radio_state, own=own)
-        from i2sl.control.ekf import ekf_params
-        from i2sl.sensors.wireless import invert_range_m
-        u = self.sensor.uwb
-        params = ekf_params(u.range_sigma_m, u.range_bias_m, u.range_bias_per_m)
-        full, ekf = with_ekf_channels(full, invert_range_m(self.radio, full[..., RSS]), params,
+        full, ekf = with_ekf_channels(full, invert_range_m(self.radio, full[..., RSS]), self.ekf_params,
                                       state.ekf if state is not None else None, self.sim.control_dt)
         return full, PerceptionState(radio=radio_state, own=own, ekf=ekf)
 

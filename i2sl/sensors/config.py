@@ -227,6 +227,8 @@ class SensorConfig:
     spec: SpecConfig = field(default_factory=SpecConfig)  # used by family=spec
     messages: bool = False  # each ranging exchange also carries the sender's velocity, yaw rate and height, and each
     # reading the follower's own estimate of them: 8 more reading channels (i2sl.contracts.readings); family=uwb only
+    relative_ekf: bool = False  # each follower runs Li et al.'s relative EKF on these readings (needs messages) and
+    # every reading carries its estimate of that agent: x, y and σ, 3 more channels (i2sl.rollout.perception)
 
     def __post_init__(self) -> None:
         check(self.frequency_mhz > 0, "sensor.frequency_mhz", self.frequency_mhz, "must be > 0")

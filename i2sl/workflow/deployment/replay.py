@@ -31,12 +31,13 @@ import pyarrow.parquet as pq
 from i2sl.config.compose import load_saved_config, override_key
 from i2sl.config.schema import I2SLConfig
 from i2sl.contracts.controllers import ReadingsController, TruthController
-from i2sl.contracts.readings import CHANNELS, STATE_CHANNELS
+from i2sl.contracts.readings import CHANNELS, STATE_CHANNELS, channel_count
 from i2sl.data import schema as S
 from i2sl.data.importers import table_metadata
 from i2sl.data.readings_log import ReadingsLog, log_table, read_log, write_log
 from i2sl.errors import UserError
 from i2sl.rollout.log import FlightLog
+from i2sl.rollout.perception import ekf_channels_over
 from i2sl.workflow.artifacts import require_output_dir
 from i2sl.workflow.build import make_controller, trained_radio, world_from_config
 from i2sl.workflow.evaluation.flights import fly_flights
@@ -78,7 +79,8 @@ def write_run_readings(run: Path, out: Path, flight: int = 0) -> dict:
         raise UserError(f"{run}: flown under flocking.max_neighbours={cfg.flocking.max_neighbours}: its readings are "
                         "per link, not per agent; fly it with flocking.max_neighbours=0 to log them")
     steps = np.flatnonzero(log.alive[:, flight])
-    write_log(out, log_table(log.t[steps], log.readings[steps, flight]))
+    readings = log.readings[steps, flight][..., :channel_count(True)]  # relative-EKF channels: replay recomputes them
+    write_log(out, log_table(log.t[steps], readings))
     return {"run": str(run), "flight": flight, "seed": int(log.seeds[flight]), "steps": len(steps),
             "followers": log.agents - 1, "controller": log.controller, "rows": len(steps) * (log.agents - 1) ** 2,
             "out": str(out)}
@@ -149,6 +151,8 @@ def replay_commands(cfg: I2SLConfig, log: ReadingsLog,
     if not k:
         log.check_slots(limit, where)
     readings = fed_readings(log.readings(cfg.sensor.sensitivity_dbm), controller, where, log.path)
+    if getattr(controller, "ekf", False):  # a model trained on the relative EKF's estimates: its filters run here
+        readings = ekf_channels_over(readings, world.radio, world.ekf_params, cfg.sim.control_dt)
     buffer = world.receiver(getattr(controller, "history", 5))
     controller.reset(1)
     out = np.zeros((log.steps, log.followers, 3), dtype=np.float32)

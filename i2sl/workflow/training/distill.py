@@ -21,6 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from i2sl.artefacts.fit import refuse_relative_ekf
 from i2sl.artefacts.layout import (
     controller_path,
     distill_summary_path,
@@ -91,6 +92,8 @@ def run_distill(cfg: I2SLConfig, config: dict, on_round: Callable[[int], None] |
     if not teacher_file.is_file():
         raise UserError(f"no model for iteration {it}: {teacher_file} is missing (run `i2sl train iteration={it}`)")
     teacher, teacher_cfg, _ = load_checkpoint(teacher_file)
+    if teacher.layout.ekf:
+        raise UserError(refuse_relative_ekf(teacher_file))
     if teacher.layout.floor_dbm != cfg.sensor.sensitivity_dbm:
         raise UserError(f"{teacher_file}: trained with sensor sensitivity {teacher.layout.floor_dbm} dBm, "
                         f"this run's sensor.sensitivity_dbm is {cfg.sensor.sensitivity_dbm}")
