@@ -136,3 +136,27 @@ def test_repel_weight_biases_an_unpredictable_repulsion_upward() -> None:
         out[w] = float((rey[:, 0] - torch.from_numpy(m[:, 0]).float()).mean())  # the sum part along x
     assert abs(out[0.0] - 1.0) < 0.1
     assert out[4.0] > out[0.0] + 0.08  # (the optimum of this loss is ≈ +0.3 m/s; 6 epochs get a third of it)
+
+
+def test_follow_weight_chases_an_unpredictable_leader_at_full_speed() -> None:
+    """The migration label is a unit chase whose direction the readings cannot tell (±y, a coin
+    toss, always +x): the plain loss fits the mean, 0.7 along x, shorter than any label;
+    trainer.follow_weight (a short chase costs more) fits a longer one along the mean direction."""
+    data, _, _ = synthetic(4000, 5, seed=7)
+    rng = np.random.default_rng(8)
+    mig = np.zeros((len(data), 3), np.float32)
+    mig[:, 0] = 0.7
+    mig[:, 1] = np.where(rng.random(len(data)) < 0.5, 0.7, -0.7)
+    data.label_migration = mig
+    model = ModelConfig(name="set", history=1, hidden=16, layers=1, activation="silu", dropout=0.0,
+                        angle_encoding="sincos", pooling="split")
+    layout = FeatureLayout(encoding="sincos", history=1, followers=6, floor_dbm=FLOOR)
+    out = {}
+    for w in (0.0, 8.0):
+        trainer = TrainerConfig(lr=3e-3, batch_size=64, max_epochs=6, patience=6, threads=1, follow_weight=w)
+        net = train_model(data, model, trainer, layout, seed=0).net
+        with torch.no_grad():
+            f1, _ = net(torch.from_numpy(data.leader)[:, None], torch.from_numpy(data.neighbours)[:, :, None])
+        out[w] = float(f1[:, 0].mean())  # along x, the direction every label shares
+    assert abs(out[0.0] - 0.7) < 0.05
+    assert out[8.0] > out[0.0] + 0.1
