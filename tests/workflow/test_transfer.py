@@ -115,3 +115,10 @@ def test_manifests_record_the_physics_and_old_ones_still_read(tmp_path: Path, mo
     assert version_physics(old) == [{"sim": None, "engine": "reduced", "recorded": False}]
     old["config"] = {**old["config"], "sim": {**old["config"]["sim"], "engine": "rotorpy"}}
     assert version_physics(old)[0]["engine"] == "rotorpy"
+
+
+def test_transfer_cells_fly_the_controllers_the_radio_allows(tmp_path: Path) -> None:
+    """Range-only UWB with messages: the inverted baseline asked for is left out, the EKF joins (as in
+    the main cells, i2sl.config.controllers.for_radio), instead of the inverted baseline refusing the radio."""
+    df, _ = _evaluate(tmp_path, "e1", "iteration=1", "platform=crazyflie", "sensor=uwb_twr")
+    assert sorted(df[df.transfer].controller) == ["ekf", "oracle"]

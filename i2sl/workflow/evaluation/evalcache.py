@@ -1,5 +1,5 @@
-"""Reference flights flown once: the oracle and the sensor-inverted baseline do not depend on the
-iteration, so their evaluation cells are cached across iterations (``evaluate.cache``).
+"""Reference flights flown once: the oracle, the sensor-inverted baseline and Li et al.'s EKF do not
+depend on the iteration, so their evaluation cells are cached across iterations (``evaluate.cache``).
 
 A flight is a pure function of its cell config, the root seed and the code (every generator is
 derived from the seed; see :mod:`i2sl.workflow.seeding`), so a cell flown by the same code on the
@@ -28,7 +28,7 @@ import pandas as pd
 from i2sl.config.schema import I2SLConfig
 from i2sl.targets import target_fingerprint
 
-CACHED = ("oracle", "inverted")  # controllers whose flights do not depend on the iteration
+CACHED = ("oracle", "inverted", "ekf")  # controllers whose flights do not depend on the iteration
 _LEARNING = ("iteration", "beta", "collect", "trainer", "paths", "report", "out", "overwrite", "format", "controller",
              "evaluate", "sweep")
 

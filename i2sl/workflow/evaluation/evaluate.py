@@ -247,8 +247,9 @@ def _fly_cells(cfg: I2SLConfig, cells: list[tuple[str, str, str]], out: Path, it
 def _fly_transfer(cfg: I2SLConfig, sim: str, exp: str, spawn: str, out: Path) -> pd.DataFrame:
     """One transfer cell: every ``evaluate.transfer_controllers`` controller in one batch of worlds
     (:func:`fly_experiment_stacked`), or its rows from the cache (keyed also on the learned
-    model's bytes when a learned controller flies in it)."""
-    names = list(cfg.evaluate.transfer_controllers)
+    model's bytes when a learned controller flies in it). The radio decides as in the main cells
+    (:func:`for_radio`: no inverted baseline without angles, the EKF with messages)."""
+    names = for_radio(list(cfg.evaluate.transfer_controllers), cfg.sensor)
     it = cfg.iteration.index
     ccfg = cell_config(cfg, exp, spawn)
     stack_rel = transfer_cell_dir(sim, exp, spawn)
