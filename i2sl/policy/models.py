@@ -60,7 +60,11 @@ class I2SLNet(nn.Module):
 
     def normalise(self, raw: torch.Tensor) -> torch.Tensor:
         """Encoded, standardised inputs (..., C) of raw readings (..., 4 or 12)."""
-        return (encode(raw, self.layout) - self.mean) / self.std
+        return self.standardise(encode(raw, self.layout))
+
+    def standardise(self, encoded: torch.Tensor) -> torch.Tensor:
+        """Standardised inputs (..., C) of already encoded ones (..., C)."""
+        return (encoded - self.mean) / self.std
 
     def received(self, neighbours: torch.Tensor) -> torch.Tensor:
         """(B, K) bool, the neighbour joins F2's mean: its newest reading (``received=newest``) or any
@@ -71,7 +75,9 @@ class I2SLNet(nn.Module):
     def window_received(self, got: torch.Tensor, w: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
         """:meth:`received` in the training loop's layout: got (K, R) per row, w (B, H) window rows,
         rows (B,) the windows' own rows; returns (K, B)."""
-        return got[:, w].any(-1) if self.received_rule == "window" else got[:, rows]
+        if self.received_rule == "window":  # index_select: whole-row copies, as got[:, w].any(-1)
+            return got.index_select(1, w.reshape(-1)).view(got.shape[0], *w.shape).any(-1)
+        return got.index_select(1, rows)
 
     def pool(self, per: torch.Tensor, got: torch.Tensor, dim: int) -> torch.Tensor:
         """Pool per-neighbour outputs ``per`` (..., 3 or 6) over axis ``dim`` of ``got`` (bool, received)."""

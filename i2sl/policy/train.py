@@ -69,7 +69,13 @@ def fit_normalisation(net: I2SLNet, leader: torch.Tensor, neighbours: torch.Tens
     deviations out, in every window that holds one lost step. Over every reading the lost value
     is part of the spread, as it is part of what the network sees.
     """
-    enc = torch.cat([encode(leader, net.layout), encode(neighbours.reshape(-1, leader.shape[-1]), net.layout)])
+    fit_encoded_normalisation(net, encode(leader, net.layout),
+                              encode(neighbours.reshape(-1, leader.shape[-1]), net.layout))
+
+
+def fit_encoded_normalisation(net: I2SLNet, leader: torch.Tensor, neighbours: torch.Tensor) -> None:
+    """:func:`fit_normalisation` of readings already encoded: leader (R, C), neighbours (R', C)."""
+    enc = torch.cat([leader, neighbours])
     v = net.layout.valid_index
     got = enc[:, v] > 0.5
     sample = enc[got] if got.any() else enc
@@ -124,6 +130,26 @@ def train_model(data: TrainingData, model_cfg: ModelConfig, trainer_cfg: Trainer
             torch.set_num_threads(threads)
 
 
+def gather_windows(e_lead: torch.Tensor, e_nb: torch.Tensor, widx: torch.Tensor,
+                   rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The windows of ``rows`` (B,): (w (B, H) their row indices, leader (B, H, C), neighbours (K, B, H, C)).
+
+    The same values as ``e_lead[w]`` and ``e_nb[:, w]`` (``e_lead`` (R, C), ``e_nb`` (K, R, C), ``widx``
+    (R, H)), gathered whole rows at a time by ``index_select``: advanced indexing copies element by
+    element, a fifth of a training step at batch 1024.
+    """
+    w = widx.index_select(0, rows)  # (B, H)
+    flat = w.reshape(-1)  # (B*H,)
+    b, h = w.shape
+    return (w, e_lead.index_select(0, flat).view(b, h, -1),
+            e_nb.index_select(1, flat).view(e_nb.shape[0], b, h, -1))
+
+
+def _take(t: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
+    """``t[rows]`` (rows (B,) int64) by whole-row copies (``index_select``; advanced indexing copies element-wise)."""
+    return t.index_select(0, rows)
+
+
 def resolve_device(name: str) -> torch.device:
     """``trainer.device``: "auto" is a CUDA GPU where torch sees one, else the CPU."""
     if name == "auto":
@@ -171,17 +197,16 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
                                      tc.label_clip_ms).astype(np.float32)).to(device)
         n_s = y_s.norm(dim=-1, keepdim=True)  # (R, 1) |sum label|
         u_s = y_s / n_s.clamp(min=1e-9)  # (R, 3) its direction (0 where the label is 0)
-    if init is not None:
-        net = copy.deepcopy(init)
-    else:
-        net = I2SLNet(model_cfg, layout)
-        fit_normalisation(net, lead[tr_rows], nb[tr_rows])
-    with torch.no_grad():  # encode and standardise every row once; batches only gather
-        e_lead = net.normalise(lead).to(device)  # (R, C)
+    net = copy.deepcopy(init) if init is not None else I2SLNet(model_cfg, layout)
+    with torch.no_grad():  # encode every row once (statistics and inputs alike); batches only gather
+        enc_lead, enc_nb = encode(lead, layout), encode(nb, layout)  # (R, C), (R, K, C)
+        if init is None:  # the statistics of the training rows
+            fit_encoded_normalisation(net, enc_lead[tr_rows], enc_nb[tr_rows].reshape(-1, enc_nb.shape[-1]))
+        e_lead = net.standardise(enc_lead).to(device)  # (R, C)
         # neighbours first, (K, R, C): a batch's windows gather into (K, B, H, C) in one copy
-        e_nb = net.normalise(nb).transpose(0, 1).contiguous().to(device)
+        e_nb = net.standardise(enc_nb).transpose(0, 1).contiguous().to(device)
         got = received_mask(nb).T.contiguous().to(device)  # (K, R) received
-    del lead, nb
+    del lead, nb, enc_lead, enc_nb
     widx = widx.to(device)
     net.to(device)
     # fused: one kernel for all parameters (the per-tensor Adam dominated small-batch steps); torch.optim's
@@ -208,28 +233,30 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
         for b in range(batches):
             opt.lr = tc.lr * lr_factor(step, total, tc.warmup_steps, tc.schedule)
             rows = order[b * bs:(b + 1) * bs]
-            w = widx[rows]  # (B, H)
+            w, lead_w, nb_w = gather_windows(e_lead, e_nb, widx, rows)  # (B, H), (B, H, C), (K, B, H, C)
             if split:
                 with autocast:
-                    mig, part_a, part_s = net.split_heads_kmajor(e_lead[w], e_nb[:, w],
-                                                                 net.window_received(got, w, rows))
-                err_m = ((mig.float() - y_m[rows]) ** 2).sum(-1)  # (B,)
-                err_r = ((part_a.float() - y_a[rows]) ** 2).sum(-1) + ((part_s.float() - y_s[rows]) ** 2).sum(-1)
+                    mig, part_a, part_s = net.split_heads_kmajor(lead_w, nb_w, net.window_received(got, w, rows))
+                err_m = ((mig.float() - _take(y_m, rows)) ** 2).sum(-1)  # (B,)
+                err_r = (((part_a.float() - _take(y_a, rows)) ** 2).sum(-1)
+                         + ((part_s.float() - _take(y_s, rows)) ** 2).sum(-1))
                 if tc.repel_weight > 0:  # a repulsion weaker than the label's costs more than a stronger one
-                    short = torch.relu(n_s[rows, 0] - (part_s.float() * u_s[rows]).sum(-1))  # (B,)
+                    short = torch.relu(_take(n_s, rows)[:, 0] - (part_s.float() * _take(u_s, rows)).sum(-1))  # (B,)
                     err_r = err_r + tc.repel_weight * short**2
-                wb = row_w[rows] / row_w[rows].sum()  # uniform 1/B unless trainer.close_weight
+                rw = _take(row_w, rows)
+                wb = rw / rw.sum()  # uniform 1/B unless trainer.close_weight
                 loss = (err_m * wb).sum() + (err_r * wb).sum()
             else:
                 with autocast:
-                    mig, rey = net.heads_kmajor(e_lead[w], e_nb[:, w], net.window_received(got, w, rows))
+                    mig, rey = net.heads_kmajor(lead_w, nb_w, net.window_received(got, w, rows))
                 if tc.close_weight > 0:  # weighted mean over the batch (close encounters count more)
-                    wb = row_w[rows] / row_w[rows].sum()
-                    loss = ((((mig.float() - y_m[rows]) ** 2).sum(-1) * wb).sum()
-                            + (((rey.float() - y_r[rows]) ** 2).sum(-1) * wb).sum())
+                    rw = _take(row_w, rows)
+                    wb = rw / rw.sum()
+                    loss = ((((mig.float() - _take(y_m, rows)) ** 2).sum(-1) * wb).sum()
+                            + (((rey.float() - _take(y_r, rows)) ** 2).sum(-1) * wb).sum())
                 else:
-                    loss = (torch.mean((mig.float() - y_m[rows]) ** 2) * 3
-                            + torch.mean((rey.float() - y_r[rows]) ** 2) * 3)
+                    loss = (torch.mean((mig.float() - _take(y_m, rows)) ** 2) * 3
+                            + torch.mean((rey.float() - _take(y_r, rows)) ** 2) * 3)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -270,9 +297,9 @@ def evaluate_mse(net: I2SLNet, e_lead: torch.Tensor, e_nb: torch.Tensor, got: to
     sm = sr = 0.0
     for b in range(0, len(rows), batch):
         r = torch.from_numpy(rows[b:b + batch]).to(e_lead.device)
-        w = widx[r]
-        mig, rey = net.heads_kmajor(e_lead[w], e_nb[:, w], net.window_received(got, w, r))
-        sm += float(((mig - y_m[r]) ** 2).sum())
-        sr += float(((rey - y_r[r]) ** 2).sum())
+        w, lead_w, nb_w = gather_windows(e_lead, e_nb, widx, r)
+        mig, rey = net.heads_kmajor(lead_w, nb_w, net.window_received(got, w, r))
+        sm += float(((mig - _take(y_m, r)) ** 2).sum())
+        sr += float(((rey - _take(y_r, r)) ** 2).sum())
     n = max(len(rows), 1)
     return sm / n, sr / n

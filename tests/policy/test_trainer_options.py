@@ -12,7 +12,7 @@ from i2sl.errors import UserError
 from i2sl.policy.config import ModelConfig, TrainerConfig
 from i2sl.policy.features import FeatureLayout
 from i2sl.policy.models import I2SLNet
-from i2sl.policy.train import TrainingData, lr_factor, resolve_device, train_model
+from i2sl.policy.train import TrainingData, gather_windows, lr_factor, resolve_device, train_model
 
 
 def synthetic(rows_per_track: int = 40, tracks: int = 30, seed: int = 0) -> TrainingData:
@@ -84,6 +84,18 @@ def test_kmajor_heads_equal_the_batch_major_heads() -> None:
     b = net.heads_kmajor(lead, nb.transpose(0, 1).contiguous(), got.T.contiguous())
     for x, y in zip(a, b, strict=True):
         torch.testing.assert_close(x, y, rtol=1e-6, atol=1e-6)
+
+
+def test_gathered_windows_equal_advanced_indexing() -> None:
+    """The training loop's whole-row gathers give exactly e_lead[w] and e_nb[:, w] (w = widx[rows])."""
+    g = torch.Generator().manual_seed(2)
+    r, k, h, c = 50, 3, 4, 5
+    e_lead, e_nb = torch.randn(r, c, generator=g), torch.randn(k, r, c, generator=g)
+    widx = torch.randint(0, r, (r, h), generator=g)
+    rows = torch.randint(0, r, (17,), generator=g)
+    w, lead, nb = gather_windows(e_lead, e_nb, widx, rows)
+    assert torch.equal(w, widx[rows]) and torch.equal(lead, e_lead[widx[rows]])
+    assert torch.equal(nb, e_nb[:, widx[rows]]) and nb.shape == (k, 17, h, c)
 
 
 def test_device_auto_is_the_cpu_without_a_gpu_and_cuda_is_refused_without_one() -> None:
