@@ -33,7 +33,9 @@ from i2sl.errors import UserError
 # Fixed writer settings: part of what makes the bytes (and so the content hash) reproducible.
 PARQUET_OPTIONS: dict[str, object] = dict(
     compression="zstd",
-    compression_level=3,
+    # level 1, not 3: 30 % less encoding time for files within 0.3 % of the size (a 300k-row samples
+    # chunk of the chain; the collection waits for its writer, issue 27)
+    compression_level=1,
     version="2.6",
     data_page_version="1.0",
     # dictionary pages only for the key and name columns: on float columns they cost 1.6x the
@@ -43,6 +45,20 @@ PARQUET_OPTIONS: dict[str, object] = dict(
     write_page_checksum=True,  # lets readers catch a flipped byte in a data page
     store_schema=True,  # keeps fixed_size_list and dictionary types on read
 )
+
+
+def parquet_options(schema: pa.Schema) -> dict[str, object]:
+    """:data:`PARQUET_OPTIONS` for a table of ``schema``: with byte-stream-split encoding of the float
+    vectors (fixed-size lists of float32: the readings and labels of ``samples``).
+
+    Splitting the bytes of each float into four streams lets zstd compress the slowly varying exponent
+    and sign bytes apart from the noisy mantissas: the ``samples`` table encodes in about half the time
+    (``neighbor_obs`` alone 246 ms -> 122 ms per 300k rows) into 3 % smaller files. Only the encoding
+    changes: a reader gets the same table (tests/data/test_parquet_options.py).
+    """
+    split = [f"{f.name}.list.element" for f in schema
+             if pa.types.is_fixed_size_list(f.type) and pa.types.is_floating(f.type.value_type)]
+    return {**PARQUET_OPTIONS, "use_byte_stream_split": split} if split else dict(PARQUET_OPTIONS)
 
 
 def schema_summary(schema: pa.Schema) -> dict:
@@ -108,7 +124,7 @@ class TableSink:
             return  # no empty part files
         if self._writer is None:
             self._path = self._next_path()
-            self._writer = pq.ParquetWriter(self._path, self.schema, **PARQUET_OPTIONS)
+            self._writer = pq.ParquetWriter(self._path, self.schema, **parquet_options(self.schema))
             self._rows = 0
         if isinstance(data, pa.Table):
             self._writer.write_table(data)

@@ -6,9 +6,9 @@ or a kill at any moment leaves either a complete version or nothing visible (see
 :mod:`i2sl.data.manifest` for the layout and the content hash; reading is in
 :mod:`i2sl.data.reading`, re-exported here).
 
-Parquet files are written with fixed settings (zstd level 3, format 2.6, page checksums, arrow
-schema stored, no timestamps), so identical rows written in identical chunks give byte-identical
-files and hence the same content hash (for the same pyarrow version: its name is in the footer).
+Parquet files are written with fixed settings (zstd level 1, byte-stream-split float vectors, format
+2.6, page checksums, arrow schema stored, no timestamps), so identical rows written in identical
+chunks give byte-identical files and hence the same content hash (for the same pyarrow version: its name is in the footer).
 Part files written elsewhere with the same settings (collection shards, :mod:`i2sl.data.parts`)
 are adopted into a version by :meth:`VersionWriter.adopt`: hard-linked, never re-encoded.
 """
