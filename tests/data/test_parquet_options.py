@@ -9,7 +9,14 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from i2sl.data.parts import PARQUET_OPTIONS, PartWriter, parquet_options
-from i2sl.data.schema import FLIGHT, SAMPLES, flight_batch, flight_schema, samples_batch, samples_schema
+from i2sl.data.schema import (
+    FLIGHT,
+    SAMPLES,
+    flight_batch,
+    flight_schema,
+    samples_batch,
+    samples_schema,
+)
 
 F = 4
 
