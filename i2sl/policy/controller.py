@@ -37,10 +37,8 @@ class LearnedController(ReadingsController):
             raise ValueError(f"reading window has {h} states, the model needs {self.history}")
         if c != self.net.layout.raw_channels:
             raise UserError(refuse_channels(self.path or "the learned model", self.messages))
-        lead = torch.from_numpy(np.ascontiguousarray(window.leader(), dtype=np.float32)).reshape(e * f, h, c)
-        nb = np.moveaxis(window.neighbours(), 2, 3)  # (E, F, K, H, C): the other followers, or the k strongest
-        nb = torch.from_numpy(np.ascontiguousarray(nb, dtype=np.float32)).reshape(e * f, nb.shape[2], h, c)
-        return self.net(lead, nb)
+        lead, nb = window.rows()  # (E F, H, C), (E F, K, H, C): the other followers, or the k strongest
+        return self.net(torch.from_numpy(lead), torch.from_numpy(nb))
 
     @torch.inference_mode()
     def command(self, window: ReadingWindow) -> np.ndarray:
