@@ -138,7 +138,7 @@ REPORT_INPUTS := $(foreach i,$(shell seq 1 $(ITERATIONS)),$(RUN)/iter$(i)/train.
 	$(RUN)/iter$(ITERATIONS)/evaluate.done $(foreach i,$(shell seq 1 $(ITERATIONS)),$(RUN)/iter$(i)/evaluate.done)
 $(RUN)/report.done: $(REPORT_INPUTS) $(call conf_of,1) $(PARAMS) $(REPORT_PARAMS) $(wildcard $(RUN)/specmap.done)
 	@rm -rf $(RUN)/.tmp-report-*
-	$(I2SL) report report.iterations=$(ITERATIONS) report.evals=$(RUN)/eval-iter out=$(RUN)/report $(CHAIN) $(OVR) | tee $@.log
+	$(I2SL) report report.iterations=$(ITERATIONS) report.jobs=$(REPORT_JOBS) report.evals=$(RUN)/eval-iter out=$(RUN)/report $(CHAIN) $(OVR) | tee $@.log
 	$(finish)
 
 # Transfer (issue 11; not in `make all`: a RotorPy cell flies ~300x slower than a reduced one): the

@@ -136,9 +136,11 @@ class ReportConfig:
 
     iterations: int = 3  # iterations 1..n are compared
     evals: str = "runs/chain/eval-iter"  # evaluation directories are <evals><i>
+    jobs: int = 1  # processes flying the figures' panel flights (2: a forked one flies the last iteration's and the references'; the figures do not depend on it)
 
     def __post_init__(self) -> None:
         check(self.iterations >= 1, "report.iterations", self.iterations, "must be >= 1")
+        check(self.jobs in (1, 2), "report.jobs", self.jobs, "must be 1 or 2")
 
 
 @dataclass(kw_only=True)

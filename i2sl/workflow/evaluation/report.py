@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import multiprocessing
+import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +17,7 @@ from i2sl.config.controllers import for_radio
 from i2sl.config.schema import I2SLConfig
 from i2sl.errors import UserError
 from i2sl.rollout.experiment import fly_experiment
+from i2sl.rollout.log import FlightLog
 from i2sl.workflow.build import make_controller, world_from_config
 from i2sl.workflow.evaluation.evaluate import cell_config, markdown_table, summarize
 from i2sl.workflow.evaluation.transfer import reduced_rows, transfer_markdown, transfer_summary
@@ -85,6 +89,31 @@ def _md(df: pd.DataFrame) -> str:
     return head + body
 
 
+def _fly_panels(zcfg: I2SLConfig, flights: list[tuple[str, int]]) -> list[FlightLog]:
+    """One flight of the zigzag cell ``zcfg`` per (controller, iteration), each from the report's generator."""
+    world = world_from_config(zcfg)
+    return [fly_experiment(world, make_controller(zcfg, world, name, iteration=it), zcfg.experiment,
+                           derive_rng(zcfg.seed, "report"), zcfg.seed) for name, it in flights]
+
+
+def panel_logs(zcfg: I2SLConfig, flights: list[tuple[str, int]], jobs: int = 1) -> list[FlightLog]:
+    """The report's panel flights (:func:`_fly_panels`), in order.
+
+    With ``jobs=2`` a forked process flies the second half (the report's: the last iteration's
+    learner and the references) while this one flies the first: the report is the chain's last
+    step, on the critical path with both cores free. Each flight depends only on its controller
+    and the report's seed, so the logs are the same either way (tests/workflow/test_report_panels.py).
+    The fork happens only while torch is not imported yet (no torch threads are copied into the
+    child); otherwise every flight is flown here.
+    """
+    own, theirs = flights[:len(flights) // 2], flights[len(flights) // 2:]
+    if jobs == 1 or not own or "torch" in sys.modules:
+        return _fly_panels(zcfg, flights)
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("fork")) as pool:
+        forked = pool.submit(_fly_panels, zcfg, theirs)
+        return _fly_panels(zcfg, own) + forked.result()
+
+
 def run_report(cfg: I2SLConfig, out: Path) -> dict:
     """Write report.md, iterations.csv and figure grids into ``out``."""
     from i2sl.record import plot_grid
@@ -103,17 +132,15 @@ def run_report(cfg: I2SLConfig, out: Path) -> dict:
     evals = [reduced_rows(df) for df in evals]
     table = iteration_table(cfg, evals)
     table.to_csv(out / "iterations.csv", index=False)
-    panels = []  # the same zigzag flight (seed, line spawn) for every controller, like Figs. 1-4
+    # the same zigzag flight (seed, line spawn) for every controller, like Figs. 1-4
     zcfg = dataclasses.replace(cell_config(cfg, "zigzag", "line"),
                                experiment=dataclasses.replace(cell_config(cfg, "zigzag", "line").experiment, flights=1))
-    world = world_from_config(zcfg)
     baselines = [("sensor-inverted", "inverted"), ("Li et al.'s EKF", "ekf")]  # the ones this radio flies
     flown = for_radio(["inverted"], cfg.sensor)  # inverted needs angles; ekf joins where there are messages
-    for label, name, it in [(f"iteration {i}", "learned", i) for i in range(1, n + 1)] + [("oracle", "oracle", n)] + [
-            (lab, b, n) for lab, b in baselines if b in flown]:
-        ctrl = make_controller(zcfg, world, name, iteration=it)
-        log = fly_experiment(world, ctrl, zcfg.experiment, derive_rng(cfg.seed, "report"), cfg.seed)
-        panels.append((label, log, 0))
+    specs = [(f"iteration {i}", "learned", i) for i in range(1, n + 1)] + [("oracle", "oracle", n)] + [
+        (lab, b, n) for lab, b in baselines if b in flown]
+    logs = panel_logs(zcfg, [(name, it) for _, name, it in specs], jobs=cfg.report.jobs)
+    panels = [(label, log, 0) for (label, _, _), log in zip(specs, logs, strict=True)]
     plot_grid(out / "trajectories.png", panels, kind="trajectory", columns=min(len(panels), 3))
     plot_grid(out / "distances.png", panels, kind="distances", columns=min(len(panels), 3),
               collision_m=cfg.sim.collision_distance_m)
