@@ -134,6 +134,8 @@ $(foreach i,$(ITERS),$(eval $(call iteration_rules,$(i),$(call prev,$(i)))))
 # Every training before any evaluation: make -j2 starts the ready prerequisite listed first, so a freed
 # slot goes to the next iteration's collect (the critical path) rather than to an earlier evaluation,
 # which fills the other core; the last evaluation first among them.
+# The report is the last step, both cores free: a forked process flies half of its panel flights.
+REPORT_JOBS ?= 2
 REPORT_INPUTS := $(foreach i,$(shell seq 1 $(ITERATIONS)),$(RUN)/iter$(i)/train.done) \
 	$(RUN)/iter$(ITERATIONS)/evaluate.done $(foreach i,$(shell seq 1 $(ITERATIONS)),$(RUN)/iter$(i)/evaluate.done)
 $(RUN)/report.done: $(REPORT_INPUTS) $(call conf_of,1) $(PARAMS) $(REPORT_PARAMS) $(wildcard $(RUN)/specmap.done)
