@@ -62,8 +62,11 @@ class I2SLNet(nn.Module):
         """Encoded, standardised inputs (..., C) of raw readings (..., 4 or 12)."""
         return self.standardise(encode(raw, self.layout))
 
-    def standardise(self, encoded: torch.Tensor) -> torch.Tensor:
-        """Standardised inputs (..., C) of already encoded ones (..., C)."""
+    def standardise(self, encoded: torch.Tensor, inplace: bool = False) -> torch.Tensor:
+        """Standardised inputs (..., C) of already encoded ones (..., C); ``inplace`` overwrites
+        ``encoded`` with them (the same values, no second copy of a large tensor)."""
+        if inplace:
+            return encoded.sub_(self.mean).div_(self.std)
         return (encoded - self.mean) / self.std
 
     def received(self, neighbours: torch.Tensor) -> torch.Tensor:

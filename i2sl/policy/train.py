@@ -199,14 +199,15 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
         u_s = y_s / n_s.clamp(min=1e-9)  # (R, 3) its direction (0 where the label is 0)
     net = copy.deepcopy(init) if init is not None else I2SLNet(model_cfg, layout)
     with torch.no_grad():  # encode every row once (statistics and inputs alike); batches only gather
+        got = received_mask(nb).T.contiguous().to(device)  # (K, R) received
         enc_lead, enc_nb = encode(lead, layout), encode(nb, layout)  # (R, C), (R, K, C)
+        del lead, nb
         if init is None:  # the statistics of the training rows
             fit_encoded_normalisation(net, enc_lead[tr_rows], enc_nb[tr_rows].reshape(-1, enc_nb.shape[-1]))
-        e_lead = net.standardise(enc_lead).to(device)  # (R, C)
+        e_lead = net.standardise(enc_lead, inplace=True).to(device)  # (R, C)
         # neighbours first, (K, R, C): a batch's windows gather into (K, B, H, C) in one copy
-        e_nb = net.standardise(enc_nb).transpose(0, 1).contiguous().to(device)
-        got = received_mask(nb).T.contiguous().to(device)  # (K, R) received
-    del lead, nb, enc_lead, enc_nb
+        e_nb = net.standardise(enc_nb, inplace=True).transpose(0, 1).contiguous().to(device)
+    del enc_lead, enc_nb
     widx = widx.to(device)
     net.to(device)
     # fused: one kernel for all parameters (the per-tensor Adam dominated small-batch steps); torch.optim's
