@@ -6,7 +6,8 @@
 #   $(RUN)/iter<i>/collect.done    dataset version E_i        <- iter<i-1>/train.done, conf(i), params
 #   $(RUN)/iter<i>/aggregate.done  E after iteration i        <- iter<i>/collect.done, iter<i-1>/aggregate.done, conf(i), params
 #   $(RUN)/iter<i>/train.done      models/iter<i>/model       <- iter<i>/aggregate.done, iter<i-1>/train.done, conf(i), params
-#   $(RUN)/iter<i>/evaluate.done   eval-iter<i>/summary.json  <- iter<i>/train.done, conf(i), params
+#   $(RUN)/reference.done          eval-reference (the cache) <- conf(1), params
+#   $(RUN)/iter<i>/evaluate.done   eval-iter<i>/summary.json  <- iter<i>/train.done, reference.done, conf(i), params
 #   $(RUN)/report.done             report/report.md           <- iter<1..n>/{train,evaluate}.done, conf(1), params, report.params (, specmap.done)
 #   $(RUN)/specmap.done            specmap/report.md          <- iter<n>/train.done, conf(n), conf/specmap, params (`make specmap` only)
 #
@@ -102,6 +103,15 @@ $(RUN)/zigzag.done: $(call conf_of,1) $(PARAMS)
 	$(I2SL) zigzag controller=oracle out=$(RUN)/zigzag-oracle overwrite=true $(CHAIN) $(OVR) | tee $@.log
 	$(finish)
 
+# The reference cells (the oracle's, the inverted baseline's, the EKF's: evaluate.cache) depend on no
+# model: flown once into the cache beside iteration 1's collect and train, after the zigzag, so that
+# every evaluation flies only its learned cells (and the last one IL4MRC's) and evaluation 1 is done
+# before iteration 3's collect ends (a slot it would hold is one iteration 3's aggregate waits for).
+$(RUN)/reference.done: $(call conf_of,1) $(PARAMS)
+	@rm -rf $(RUN)/.tmp-eval-reference-*
+	$(I2SL) evaluate iteration=1 out=$(RUN)/eval-reference overwrite=true $(CHAIN) $(OVR) evaluate.reference_only=true | tee $@.log
+	$(finish)
+
 # The last iteration's evaluation is on the critical path with nothing beside it: its cells fly
 # EVAL_JOBS at a time. Earlier ones run beside the next iteration's training and leave IL4MRC out
 # (the report's baseline rows come from the last evaluation), and only the last training fits it.
@@ -124,7 +134,7 @@ $(RUN)/iter$(1)/train.done: $(RUN)/iter$(1)/aggregate.done $(if $(filter-out 0,$
 	$(I2SL) train iteration=$(1) $$(CHAIN) $(call train_args,$(1)) $$(OVR) | tee $$@.log
 	$$(finish)
 
-$(RUN)/iter$(1)/evaluate.done: $(RUN)/iter$(1)/train.done $(call conf_of,$(1)) $(PARAMS)
+$(RUN)/iter$(1)/evaluate.done: $(RUN)/iter$(1)/train.done $(RUN)/reference.done $(call conf_of,$(1)) $(PARAMS)
 	@rm -rf $(RUN)/.tmp-eval-iter$(1)-*
 	$(I2SL) evaluate iteration=$(1) out=$(RUN)/eval-iter$(1) overwrite=true $$(CHAIN) $(call eval_args,$(1)) $$(OVR) | tee $$@.log
 	$$(finish)

@@ -70,6 +70,7 @@ class EvaluateConfig:
     transfer_flights: int = 4  # seeded flights per transfer cell (RotorPy flies ~300x slower than the reduced model)
     transfer_spawns: list[str] = field(default_factory=lambda: ["line"])  # spawn kinds of the transfer cells
     transfer_controllers: list[str] = field(default_factory=lambda: ["learned", "oracle", "inverted"])  # flown there
+    reference_only: bool = False  # fly only the cached controllers' cells (oracle, inverted, ekf) into the cache: `make all` warms it beside iteration 1
     cell: str = ""  # set by `i2sl evaluate hydra/launcher=...` in each cell job: EXPERIMENT/SPAWN/CONTROLLER it flies into out= ("": all)
 
     def __post_init__(self) -> None:

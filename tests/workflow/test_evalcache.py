@@ -57,3 +57,28 @@ def test_cells_flown_in_two_worker_processes_give_the_same_rows(tmp_path: Path) 
     pd.testing.assert_frame_equal(one.drop(columns="rrd"), two.drop(columns="rrd"))
     assert sorted(p.relative_to(tmp_path / "j2").as_posix() for p in (tmp_path / "j2").rglob("*.rrd")) == \
         sorted(p.relative_to(tmp_path / "j1").as_posix() for p in (tmp_path / "j1").rglob("*.rrd"))
+
+
+def test_reference_only_flies_the_cached_cells_without_a_model_and_warms_the_cache(tmp_path: Path,
+                                                                                  monkeypatch) -> None:  # noqa: ANN001
+    # `make all`'s reference.done: learned and il4mrc are asked (the default list) but not flown, and
+    # no model exists; a later evaluation of the same cells flies nothing again
+    warm = _evaluate(tmp_path, "ref", "iteration=1", "evaluate.reference_only=true",
+                     "evaluate.controllers=[learned,oracle,inverted,il4mrc]",
+                     f"paths.models={tmp_path / 'no-models'}")
+    assert sorted(set(warm.controller)) == ["inverted", "oracle"]
+    flown = []
+    real = evaluate_mod.fly_cell
+    monkeypatch.setattr(evaluate_mod, "fly_cell", lambda *a, **k: flown.append(a[1:]) or real(*a, **k))
+    later = _evaluate(tmp_path, "e3", "iteration=3")
+    assert flown == []
+    pd.testing.assert_frame_equal(warm.drop(columns="iteration"), later.drop(columns="iteration"))
+
+
+def test_reference_only_with_nothing_cached_to_fly_is_an_evaluation_of_no_flights(tmp_path: Path) -> None:
+    cfg, raw = load_config([f"paths.runs={tmp_path / 'runs'}", *TINY, "evaluate.reference_only=true",
+                            "evaluate.cache=false"])
+    (tmp_path / "out").mkdir()
+    r = run_evaluate(cfg, to_yaml(raw), tmp_path / "out")
+    assert r["flights"] == 0 and "evaluate.cache=false" in r["note"]
+    assert not (tmp_path / "out" / "metrics.parquet").exists()

@@ -126,7 +126,8 @@ def test_a_kill_in_iteration_2_then_a_rerun_collects_iteration_1_once(killed_and
     for name, mtime in before["stamps"].items():
         if name.startswith("iter1/") or name == "iter2/collect.done":
             assert after[name] == mtime, f"{name} was rebuilt"
-    assert {f"iter{i}/{s}.done" for i in (1, 2) for s in STEPS} | {"zigzag.done", "report.done"} <= set(after)
+    assert {f"iter{i}/{s}.done" for i in (1, 2) for s in STEPS} | {"zigzag.done", "reference.done", "report.done"} \
+        <= set(after)
     # every stamp holds the output its command printed
     assert (chain.run / "iter2" / "evaluate.done").read_text().strip() == str(chain.run / "eval-iter2")
     assert (chain.run / "eval-iter2" / "summary.json").is_file()
@@ -153,7 +154,7 @@ def test_a_second_make_all_is_a_no_op_and_a_touched_iteration_reruns_from_there(
     assert all(r["config"]["iteration"]["index"] == 2 for r in new if r["command"] in STEPS)
     after = chain.stamps()
     for name, mtime in stamps.items():
-        assert (after[name] == mtime) == (name.startswith("iter1/") or name == "zigzag.done"), name
+        assert (after[name] == mtime) == (name.startswith("iter1/") or name in ("zigzag.done", "reference.done")), name
 
     # another ITERATIONS only re-makes the report; another OVR re-makes everything (dry runs)
     dry = chain.make("-n", "all", "ITERATIONS=1").stdout
@@ -194,7 +195,9 @@ def test_every_training_is_listed_before_any_evaluation(tmp_path: Path) -> None:
     # make -j2 starts the ready target listed first: a freed slot goes to the next collection (the
     # critical path), not to an earlier evaluation; the last evaluation leads the others
     chain = Chain(tmp_path)
+    # the reference cells (no model) come before every evaluation, which then finds them cached
     dry = chain.make("-n", "all", "ITERATIONS=3").stdout
-    steps = re.findall(r"i2sl (train|evaluate) iteration=(\d)", dry)
-    assert steps == [("train", "1"), ("train", "2"), ("train", "3"),
-                     ("evaluate", "3"), ("evaluate", "1"), ("evaluate", "2")]
+    steps = [(c, i, "reference" if "reference_only=true" in rest else "")
+             for c, i, rest in re.findall(r"i2sl (train|evaluate) iteration=(\d)(.*)", dry)]
+    assert steps == [("train", "1", ""), ("train", "2", ""), ("train", "3", ""), ("evaluate", "1", "reference"),
+                     ("evaluate", "3", ""), ("evaluate", "1", ""), ("evaluate", "2", "")]

@@ -18,6 +18,7 @@ import pandas as pd
 
 from i2sl.config.controllers import for_radio
 from i2sl.config.schema import I2SLConfig
+from i2sl.errors import UserError
 from i2sl.rollout.config import ExperimentConfig, LeaderConfig
 from i2sl.rollout.experiment import (
     fly_experiment,
@@ -282,6 +283,29 @@ def _fly_transfer(cfg: I2SLConfig, sim: str, exp: str, spawn: str, out: Path) ->
     return rows
 
 
+def flown_controllers(cfg: I2SLConfig) -> list[str]:
+    """The controllers an evaluation flies: ``evaluate.controllers`` as this radio allows them
+    (:func:`for_radio`: inverted needs angles, ekf joins with messages); with
+    ``evaluate.reference_only`` only the cached ones among them (none with the cache off)."""
+    flown = for_radio(list(cfg.evaluate.controllers), cfg.sensor)
+    if cfg.evaluate.reference_only:
+        flown = [n for n in flown if n in evalcache.CACHED] if cfg.evaluate.cache else []
+    return flown
+
+
+def _nothing_flown(cfg: I2SLConfig, config_yaml: str, out: Path, asked: list[str]) -> dict:
+    """``evaluate.reference_only`` with no cached controller among those asked (or the cache off):
+    an evaluation of no flights, said as such."""
+    why = ("evaluate.cache=false: nothing to warm" if not cfg.evaluate.cache
+           else f"none of {asked} is a cached reference controller {list(evalcache.CACHED)}")
+    result = {"iteration": cfg.iteration.index, "sensor": cfg.sensor.profile, "flights": 0,
+              "reference_only": True, "note": why, "cells": [], "learned_meets_bar_all_cells": False}
+    (out / "summary.md").write_text(f"# Evaluation, iteration {cfg.iteration.index}: no flights ({why})\n")
+    (out / "config.yaml").write_text(config_yaml)
+    (out / "summary.json").write_text(json.dumps(result, indent=2))
+    return result
+
+
 def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
                  on_progress: Callable[[str], None] | None = None, shown_as: Path | None = None,
                  sim_name: str = "default", transfer: dict[str, SimConfig] | None = None,
@@ -302,9 +326,16 @@ def run_evaluate(cfg: I2SLConfig, config_yaml: str, out: Path,
     """
     it = cfg.iteration.index
     asked = list(cfg.evaluate.controllers)
-    flown = for_radio(asked, cfg.sensor)  # inverted needs angles; ekf needs messages
+    flown = flown_controllers(cfg)
+    if cfg.evaluate.reference_only:  # the reference cells alone, for the cache: no model, no transfer cells
+        transfer = {}
     if flown != asked:
         cfg = dataclasses.replace(cfg, evaluate=dataclasses.replace(cfg.evaluate, controllers=flown))
+    if not flown and cfg.evaluate.reference_only:
+        return _nothing_flown(cfg, config_yaml, out, asked)
+    if not flown:
+        raise UserError(f"evaluate.controllers={asked}: sensor={cfg.sensor.profile} flies none of them "
+                        "(inverted needs angles)")
     note = trained_radio(cfg, list(cfg.evaluate.controllers))  # another radio than the model's: a line, recorded
     for exp in cfg.evaluate.experiments:  # a fault after a cell's flight ends fails before any flight
         c = cell_config(cfg, exp, cfg.evaluate.spawns[0])

@@ -49,10 +49,13 @@ def _transfer_sims(ctx: JobContext) -> dict:
 
 def _evaluate(ctx: JobContext, cells_via: object = None) -> Outcome:
     from i2sl.config.compose import sim_choice
-    from i2sl.workflow.evaluation.evaluate import run_evaluate
+    from i2sl.workflow.evaluation.evaluate import flown_controllers, run_evaluate
 
     cfg, transfer, ev = ctx.cfg, ctx.prepared, ctx.cfg.evaluate
-    cells = len(ev.experiments) * (len(ev.spawns) * len(ev.controllers) + len(transfer) * len(ev.transfer_spawns))
+    if ev.reference_only:
+        transfer = {}
+    cells = len(ev.experiments) * (len(ev.spawns) * len(flown_controllers(cfg))
+                                   + len(transfer) * len(ev.transfer_spawns))
     with ctx.progress(f"evaluate iteration {cfg.iteration.index}", "cells", cells) as tick:
         r = run_evaluate(cfg, ctx.config_yaml, ctx.out, on_progress=lambda _: tick(), shown_as=ctx.final,
                          sim_name=sim_choice(ctx.overrides), transfer=transfer, cells_via=cells_via)  # type: ignore[arg-type]
