@@ -77,15 +77,15 @@ class FeatureLayout:
         return out
 
 
-def sanitize(readings: torch.Tensor, floor_dbm: float) -> torch.Tensor:
+def sanitize(readings: torch.Tensor, floor_dbm: float, received: torch.Tensor | None = None) -> torch.Tensor:
     """Readings (..., 4 or 12) with every non-finite or invalid reading set to the lost value.
 
     The link and message channels decide (a non-finite one loses the reading); the own-state
-    channels survive a lost reading, a non-finite one reads 0.
+    channels survive a lost reading, a non-finite one reads 0. ``received`` is
+    :func:`received_mask` of ``readings`` where the caller has it already.
     """
     link = readings[..., :OWN_FIRST]
-    finite = torch.isfinite(link).all(dim=-1, keepdim=True)
-    ok = finite & (readings[..., VALID:VALID + 1] > 0.5)
+    ok = (received_mask(readings) if received is None else received)[..., None]
     lost = torch.zeros_like(link)
     lost[..., RSS] = floor_dbm
     kept = torch.where(ok, torch.nan_to_num(link), lost)
@@ -100,9 +100,9 @@ def received_mask(readings: torch.Tensor) -> torch.Tensor:
     return (readings[..., VALID] > 0.5) & torch.isfinite(readings[..., :OWN_FIRST]).all(-1)
 
 
-def encode(readings: torch.Tensor, layout: FeatureLayout) -> torch.Tensor:
-    """Encode readings (..., 4 or 12) into (..., C) (not yet standardised)."""
-    r = sanitize(readings, layout.floor_dbm)
+def encode(readings: torch.Tensor, layout: FeatureLayout, received: torch.Tensor | None = None) -> torch.Tensor:
+    """Encode readings (..., 4 or 12) into (..., C) (not yet standardised); ``received`` as in :func:`sanitize`."""
+    r = sanitize(readings, layout.floor_dbm, received)
     if layout.encoding == "raw":
         return r
     az = r[..., AZ]

@@ -139,19 +139,20 @@ def train_model(data: TrainingData, model_cfg: ModelConfig, trainer_cfg: Trainer
             torch.set_num_threads(threads)
 
 
-def gather_windows(e_lead: torch.Tensor, e_nb: torch.Tensor, widx: torch.Tensor,
+def gather_windows(e_all: torch.Tensor, widx: torch.Tensor,
                    rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """The windows of ``rows`` (B,): (w (B, H) their row indices, leader (B, H, C), neighbours (K, B, H, C)).
 
-    The same values as ``e_lead[w]`` and ``e_nb[:, w]`` (``e_lead`` (R, C), ``e_nb`` (K, R, C), ``widx``
-    (R, H)), gathered whole rows at a time by ``index_select``: advanced indexing copies element by
-    element, a fifth of a training step at batch 1024.
+    ``e_all`` (R, 1 + K, C) holds each row's leader reading then its K neighbours' (``widx`` (R, H)).
+    The same values as ``e_all[w, 0]`` and ``e_all[w, 1:]`` moved neighbours-first, gathered whole
+    rows at a time by one ``index_select`` (advanced indexing copies element by element, and a gather
+    per agent copies rows of C floats; one row of (1 + K) C floats per window step is a third of that
+    time), then laid out contiguously for F1 and F2.
     """
     w = widx.index_select(0, rows)  # (B, H)
-    flat = w.reshape(-1)  # (B*H,)
     b, h = w.shape
-    return (w, e_lead.index_select(0, flat).view(b, h, -1),
-            e_nb.index_select(1, flat).view(e_nb.shape[0], b, h, -1))
+    g = e_all.index_select(0, w.reshape(-1)).view(b, h, e_all.shape[1], e_all.shape[2])  # (B, H, 1+K, C)
+    return w, g[:, :, 0].contiguous(), g[:, :, 1:].permute(2, 0, 1, 3).contiguous()
 
 
 def _take(t: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
@@ -210,14 +211,15 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
         u_s = y_s / n_s.clamp(min=1e-9)  # (R, 3) its direction (0 where the label is 0)
     net = copy.deepcopy(init) if init is not None else I2SLNet(model_cfg, layout)
     with torch.no_grad():  # encode every row once (statistics and inputs alike); batches only gather
-        got = received_mask(nb).T.contiguous().to(device)  # (K, R) received
-        enc_lead, enc_nb = encode(lead, layout), encode(nb, layout)  # (R, C), (R, K, C)
-        del lead, nb
+        ok_nb = received_mask(nb)  # (R, K) received (encode's sanitising reads the same mask)
+        got = ok_nb.T.contiguous().to(device)  # (K, R)
+        enc_lead, enc_nb = encode(lead, layout), encode(nb, layout, received=ok_nb)  # (R, C), (R, K, C)
+        del lead, nb, ok_nb
         if init is None:  # the statistics of the training rows
             fit_encoded_normalisation(net, enc_lead[tr_rows], enc_nb[tr_rows].reshape(-1, enc_nb.shape[-1]))
-        e_lead = net.standardise(enc_lead, inplace=True).to(device)  # (R, C)
-        # neighbours first, (K, R, C): a batch's windows gather into (K, B, H, C) in one copy
-        e_nb = net.standardise(enc_nb, inplace=True).transpose(0, 1).contiguous().to(device)
+        # (R, 1 + K, C): a row's leader then its neighbours, so a batch's windows gather in one copy
+        e_all = torch.cat([net.standardise(enc_lead, inplace=True)[:, None], net.standardise(enc_nb, inplace=True)],
+                          dim=1).to(device)
     del enc_lead, enc_nb
     widx = widx.to(device)
     net.to(device)
@@ -245,7 +247,7 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
         for b in range(batches):
             opt.lr = tc.lr * lr_factor(step, total, tc.warmup_steps, tc.schedule)
             rows = order[b * bs:(b + 1) * bs]
-            w, lead_w, nb_w = gather_windows(e_lead, e_nb, widx, rows)  # (B, H), (B, H, C), (K, B, H, C)
+            w, lead_w, nb_w = gather_windows(e_all, widx, rows)  # (B, H), (B, H, C), (K, B, H, C)
             if split:
                 with autocast:
                     mig, part_a, part_s = net.split_heads_kmajor(lead_w, nb_w, net.window_received(got, w, rows))
@@ -277,7 +279,7 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
             step += 1
             if on_batch is not None and b % 256 == 0:
                 on_batch(epoch, b, batches)
-        mse_m, mse_r = evaluate_mse(net, e_lead, e_nb, got, widx, y_m, y_r, va_rows if len(va_rows) else tr_rows)
+        mse_m, mse_r = evaluate_mse(net, e_all, got, widx, y_m, y_r, va_rows if len(va_rows) else tr_rows)
         result.epochs.append({"epoch": epoch + 1, "val_loss": mse_m + mse_r, "val_mse_migration": mse_m,
                               "val_mse_reynolds": mse_r})
         for head, mse, module in (("f1", mse_m, net.f1), ("f2", mse_r, net.f2)):
@@ -301,17 +303,18 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
 
 
 @torch.no_grad()
-def evaluate_mse(net: I2SLNet, e_lead: torch.Tensor, e_nb: torch.Tensor, got: torch.Tensor, widx: torch.Tensor,
-                 y_m: torch.Tensor, y_r: torch.Tensor, rows: np.ndarray, batch: int = 16384) -> tuple[float, float]:
+def evaluate_mse(net: I2SLNet, e_all: torch.Tensor, got: torch.Tensor, widx: torch.Tensor,
+                 y_m: torch.Tensor, y_r: torch.Tensor, rows: np.ndarray, batch: int = 4096) -> tuple[float, float]:
     """Mean squared error per vector ((m/s)^2, summed over x, y, z) of F1 and F2 on ``rows`` (fp32).
 
-    ``e_lead`` (R, C), ``e_nb`` (K, R, C) and ``got`` (K, R) as the training loop holds them.
+    ``e_all`` (R, 1 + K, C) and ``got`` (K, R) as the training loop holds them. ``batch`` windows at a
+    time: at 4,096 a batch's activations stay in the cache (16,384 took half as long again).
     """
     net.eval()
     sm = sr = 0.0
     for b in range(0, len(rows), batch):
-        r = torch.from_numpy(rows[b:b + batch]).to(e_lead.device)
-        w, lead_w, nb_w = gather_windows(e_lead, e_nb, widx, r)
+        r = torch.from_numpy(rows[b:b + batch]).to(e_all.device)
+        w, lead_w, nb_w = gather_windows(e_all, widx, r)
         mig, rey = net.heads_kmajor(lead_w, nb_w, net.window_received(got, w, r))
         sm += float(((mig - _take(y_m, r)) ** 2).sum())
         sr += float(((rey - _take(y_r, r)) ** 2).sum())

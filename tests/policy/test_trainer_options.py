@@ -87,15 +87,16 @@ def test_kmajor_heads_equal_the_batch_major_heads() -> None:
 
 
 def test_gathered_windows_equal_advanced_indexing() -> None:
-    """The training loop's whole-row gathers give exactly e_lead[w] and e_nb[:, w] (w = widx[rows])."""
+    """The training loop's whole-row gather gives exactly e_all[w, 0] and e_all[w, 1:] neighbours-first."""
     g = torch.Generator().manual_seed(2)
     r, k, h, c = 50, 3, 4, 5
-    e_lead, e_nb = torch.randn(r, c, generator=g), torch.randn(k, r, c, generator=g)
+    e_all = torch.randn(r, 1 + k, c, generator=g)
     widx = torch.randint(0, r, (r, h), generator=g)
     rows = torch.randint(0, r, (17,), generator=g)
-    w, lead, nb = gather_windows(e_lead, e_nb, widx, rows)
-    assert torch.equal(w, widx[rows]) and torch.equal(lead, e_lead[widx[rows]])
-    assert torch.equal(nb, e_nb[:, widx[rows]]) and nb.shape == (k, 17, h, c)
+    w, lead, nb = gather_windows(e_all, widx, rows)
+    assert torch.equal(w, widx[rows]) and torch.equal(lead, e_all[widx[rows], 0])
+    assert torch.equal(nb, e_all[:, 1:].transpose(0, 1)[:, widx[rows]]) and nb.shape == (k, 17, h, c)
+    assert lead.is_contiguous() and nb.is_contiguous()
 
 
 def test_device_auto_is_the_cpu_without_a_gpu_and_cuda_is_refused_without_one() -> None:
