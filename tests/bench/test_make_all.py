@@ -59,7 +59,10 @@ def test_the_checkouts_make_all_reaches_every_step_with_the_bench_settings(tmp_p
     env = {k: v for k, v in __import__("os").environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL")}
     dry = subprocess.run(argv, env=env, capture_output=True, text=True, check=True, timeout=120).stdout
     steps = [ln.split()[1] for ln in dry.splitlines() if ln.startswith(str(I2SL))]
-    assert steps == ["zigzag", "collect", "aggregate", "train", "evaluate", "report"], dry
+    # the reference cells' evaluation (no model) first among the evaluations, then iteration 1's
+    assert steps == ["zigzag", "collect", "aggregate", "train", "evaluate", "evaluate", "report"], dry
+    assert [("reference_only=true" in ln) for ln in dry.splitlines() if ln.startswith(f"{I2SL} evaluate")] \
+        == [True, False]
     assert all(f"paths.runs={ledger}" in ln and f"paths.datasets={run}/datasets" in ln
                for ln in dry.splitlines() if ln.startswith(str(I2SL)))
 
