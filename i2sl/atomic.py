@@ -42,3 +42,23 @@ def write_text_atomic(path: Path, text: str, *, fsync: bool = False) -> None:
         if fsync:
             f.flush()
             os.fsync(f.fileno())
+
+
+def compile_shared_library(compiler: list[str], source: Path, out: Path) -> str | None:
+    """Compile C ``source`` into a shared library at ``out`` (``compiler``: the command and its flags,
+    then ``-shared -fPIC -o <tmp> <source> -lm``) through a temporary sibling renamed over ``out``.
+
+    Returns None, or the compiler's first three lines of errors (joined by " / ") with ``out``
+    left as it was: the caller says it in its own words.
+    """
+    import subprocess
+
+    out = Path(out)
+    tmp = temp_sibling(out)
+    res = subprocess.run([*compiler, "-shared", "-fPIC", "-o", str(tmp), str(source), "-lm"],
+                         capture_output=True, text=True, check=False)
+    if res.returncode != 0:
+        tmp.unlink(missing_ok=True)
+        return " / ".join(res.stderr.strip().splitlines()[:3])
+    os.replace(tmp, out)
+    return None

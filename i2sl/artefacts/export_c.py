@@ -14,17 +14,14 @@ neighbour's message and the follower's own state: :mod:`i2sl.contracts.readings`
 
 from __future__ import annotations
 
-import os
 import shutil
-import subprocess
-import uuid
 from pathlib import Path
 
 import numpy as np
 
 from i2sl.artefacts.export_format import ExportFormat, ExportRequest, net_facts
 from i2sl.artefacts.layout import C_HEADER, C_LIBRARY, C_SOURCE, c_dir
-from i2sl.atomic import write_text_atomic
+from i2sl.atomic import compile_shared_library, write_text_atomic
 from i2sl.contracts.readings import OWN
 from i2sl.errors import UserError
 
@@ -315,13 +312,9 @@ def build_shared(c_file: str | Path, out: str | Path, *, cc: str = "gcc") -> Pat
     if shutil.which(cc) is None:
         raise UserError(f"controller=c needs a C compiler ({cc} is not on PATH)")
     out = Path(out)
-    tmp = out.with_name(f".{out.name}.{uuid.uuid4().hex[:8]}.tmp")
-    res = subprocess.run([cc, *CFLAGS, "-shared", "-fPIC", "-o", str(tmp), str(c_file), "-lm"],
-                         capture_output=True, text=True, check=False)
-    if res.returncode != 0:
-        tmp.unlink(missing_ok=True)
-        raise UserError(f"{c_file}: {cc} failed: {' / '.join(res.stderr.strip().splitlines()[:3])}")
-    os.replace(tmp, out)
+    error = compile_shared_library([cc, *CFLAGS], Path(c_file), out)
+    if error is not None:
+        raise UserError(f"{c_file}: {cc} failed: {error}")
     return out
 
 

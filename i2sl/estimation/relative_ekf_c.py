@@ -18,15 +18,14 @@ from __future__ import annotations
 import ctypes
 import os
 import shutil
-import subprocess
 import tempfile
-import uuid
 from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
 
+from i2sl.atomic import compile_shared_library
 from i2sl.errors import UserError
 from i2sl.estimation import relative_ekf
 from i2sl.estimation.relative_ekf import EkfInputs, RelativeEkfParams, RelativeEkfState
@@ -64,13 +63,9 @@ def build_host(out: str | Path, *, cc: str = "gcc") -> Path:
         raise UserError(f"the EKF's C port needs a C compiler ({cc} is not on PATH)")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.{uuid.uuid4().hex[:8]}.tmp")
-    res = subprocess.run([cc, *STRICT, "-shared", "-fPIC", "-o", str(tmp), str(source_dir() / "relative_ekf.c"), "-lm"],
-                         capture_output=True, text=True, check=False)
-    if res.returncode != 0:
-        tmp.unlink(missing_ok=True)
-        raise UserError(f"relative_ekf.c: {cc} failed: {' / '.join(res.stderr.strip().splitlines()[:3])}")
-    os.replace(tmp, out)
+    error = compile_shared_library([cc, *STRICT], source_dir() / "relative_ekf.c", out)
+    if error is not None:
+        raise UserError(f"relative_ekf.c: {cc} failed: {error}")
     return out
 
 

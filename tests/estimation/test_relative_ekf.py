@@ -243,7 +243,7 @@ def test_the_package_imports_only_numpy_contracts_and_errors() -> None:
 
     allowed = ("numpy", "i2sl.contracts", "i2sl.errors", "i2sl.estimation", "__future__", "math", "collections",
                "dataclasses", "types",
-               "ctypes", "os", "shutil", "subprocess", "tempfile", "uuid", "importlib.resources", "pathlib")  # the C port's build
+               "ctypes", "os", "shutil", "tempfile", "importlib.resources", "pathlib", "i2sl.atomic")  # the C port's build
     for path in Path(pkg.__file__).parent.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             names = ([a.name for a in node.names] if isinstance(node, ast.Import)
