@@ -31,6 +31,7 @@ Velocities are in the drone's own yaw frame; yaw is fixed in i2sl, so that is th
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -154,14 +155,8 @@ class ReadingWindow:
         control step of a flight).
         """
         e, f, h, n, c = self.readings.shape
-        idx = neighbour_index(f)[:, None, :, None]  # (F, 1, F-1, 1) agent ids
-        follower = np.arange(f)[:, None, None, None]  # (F, 1, 1, 1)
-        state = np.arange(h)[None, :, None, None]  # (1, H, 1, 1)
-        flat = ((follower * h + state) * n + idx) * c + np.arange(c)  # (F, H, F-1, C) offsets in one world
-        if kmajor:
-            flat = flat.transpose(0, 2, 1, 3)  # (F, F-1, H, C)
-        out = np.take(self.readings.reshape(e, -1), flat.reshape(-1), axis=1)  # (E, F H (F-1) C)
-        return out.reshape(e, *flat.shape)
+        flat, shape = _neighbour_offsets(f, h, n, c, kmajor)
+        return np.take(self.readings.reshape(e, -1), flat, axis=1).reshape(e, *shape)
 
 
     def rows(self) -> tuple[np.ndarray, np.ndarray]:
@@ -178,6 +173,22 @@ class ReadingWindow:
         neighbours as :meth:`rows` gives them (the layout of the C export, the MCU and ``i2sl.env``)."""
         lead, nb = self.rows()
         return np.concatenate([lead[:, None], nb], axis=1)
+
+
+@functools.lru_cache(maxsize=32)
+def _neighbour_offsets(f: int, h: int, n: int, c: int, kmajor: bool) -> tuple[np.ndarray, tuple[int, ...]]:
+    """Flat offsets into one world's (F, H, N, C) readings of each follower's F-1 other followers, in
+    (F, H, F-1, C) order or (F, F-1, H, C) with ``kmajor``, and that shape: computed once per shape
+    (a flight asks for the same one every control step). The array is read-only: it is shared."""
+    idx = neighbour_index(f)[:, None, :, None]  # (F, 1, F-1, 1) agent ids
+    follower = np.arange(f)[:, None, None, None]  # (F, 1, 1, 1)
+    state = np.arange(h)[None, :, None, None]  # (1, H, 1, 1)
+    flat = ((follower * h + state) * n + idx) * c + np.arange(c)  # (F, H, F-1, C)
+    if kmajor:
+        flat = flat.transpose(0, 2, 1, 3)  # (F, F-1, H, C)
+    out = np.ascontiguousarray(flat).reshape(-1)
+    out.flags.writeable = False
+    return out, flat.shape
 
 
 def neighbour_index(followers: int) -> np.ndarray:

@@ -10,6 +10,7 @@ import numpy as np
 import pyarrow as pa
 
 from i2sl.config.schema import I2SLConfig
+from i2sl.contracts.readings import channel_count
 from i2sl.data.reading import open_version
 from i2sl.data.schema import LABEL_REYNOLDS_SUM, SAMPLES, channels_of, followers_of
 from i2sl.errors import UserError
@@ -68,8 +69,8 @@ def run_train(cfg: I2SLConfig, config: dict, on_batch: Callable[[int, int, int],
     path = require_version(cfg.paths.datasets, cfg.collect.dataset, AGGREGATED, it)
     data, followers = load_training_data(path, split=cfg.model.pooling == "split")
     layout = FeatureLayout(encoding=cfg.model.angle_encoding, history=cfg.model.history, followers=followers,
-                           floor_dbm=cfg.sensor.sensitivity_dbm, messages=data.leader.shape[-1] > 4,
-                           ekf=data.leader.shape[-1] > 12)
+                           floor_dbm=cfg.sensor.sensitivity_dbm, messages=data.leader.shape[-1] > channel_count(False),
+                           ekf=data.leader.shape[-1] > channel_count(True))
     init = None
     prev = model_path(cfg.paths.models, it - 1)
     if it >= 2 and cfg.iteration.init_from == "previous" and prev.is_file():
