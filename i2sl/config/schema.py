@@ -16,6 +16,7 @@ from i2sl.artefacts.formats import EXPORT_FORMATS, export_format_names
 from i2sl.config.controllers import controller_names
 from i2sl.control.il4mrc import IL4MRCConfig
 from i2sl.errors import check
+from i2sl.estimation.filters import RELATIVE_FILTERS
 from i2sl.estimation.own_state import OwnStateNoise
 from i2sl.flocking.config import FlockingConfig
 from i2sl.policy.config import DistillConfig, ModelConfig, TrainerConfig
@@ -251,6 +252,8 @@ class I2SLConfig:
         check(not self.sensor.relative_ekf or self.sensor.messages, "sensor.relative_ekf", self.sensor.relative_ekf,
               "the filter runs on the neighbours' messages and the own state: needs sensor.messages=true "
               "(sensor=uwb_twr has them)")
+        check(self.sensor.relative_filter in RELATIVE_FILTERS, "sensor.relative_filter", self.sensor.relative_filter,
+              f"must be one of {RELATIVE_FILTERS.names()}")
 
 
 def register() -> None:

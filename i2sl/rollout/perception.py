@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from i2sl.contracts.readings import EKF_SIGMA, EKF_X, EKF_Y, MESSAGE, OWN, RSS, VALID, channel_count
+from i2sl.estimation.filters import RELATIVE_FILTERS
 from i2sl.estimation.own_state import (
     OwnStateEstimate,
     OwnStateNoise,
@@ -34,13 +35,7 @@ from i2sl.estimation.own_state import (
     init_noise_state,
     sample_own_state,
 )
-from i2sl.estimation.relative_ekf import (
-    RelativeEkfParams,
-    RelativeEkfState,
-    init_state,
-    inputs_from_readings,
-    step,
-)
+from i2sl.estimation.relative_ekf import RelativeEkfParams, inputs_from_readings
 from i2sl.sensors.channel import SensorState
 from i2sl.sensors.wireless import RadioModel, invert_range_m
 
@@ -56,7 +51,7 @@ class PerceptionState:
 
     radio: SensorState | None
     own: OwnStateNoiseState | None = None
-    ekf: RelativeEkfState | None = None
+    ekf: object | None = None  # the relative filter's state (sensor.relative_filter), None before the first step
 
 
 def estimates(noise: OwnStateNoise, state: OwnStateNoiseState | None, pos: np.ndarray, vel: np.ndarray,
@@ -94,26 +89,29 @@ def with_state_channels(readings: np.ndarray, est: OwnStateEstimate) -> np.ndarr
 
 
 def with_ekf_channels(readings: np.ndarray, range_m: np.ndarray, params: RelativeEkfParams,
-                      state: RelativeEkfState | None, dt_s: float) -> tuple[np.ndarray, RelativeEkfState]:
-    """12-channel readings (E, F, N, 12) widened to 15 with each follower's relative EKF on each agent.
+                      state: object | None, dt_s: float, relative_filter: str = "ekf") -> tuple[np.ndarray, object]:
+    """12-channel readings (E, F, N, 12) widened to 15 with each follower's relative filter on each agent.
 
     Channels 12..14: the filter's x, y of agent j relative to follower i [m] and its horizontal
     σ [m], after this step's range; kept when the reading is lost (the filter predicts).
+    ``relative_filter`` names the filter (:data:`i2sl.estimation.filters.RELATIVE_FILTERS`).
     """
     e, f, n, _ = readings.shape
+    filt = RELATIVE_FILTERS.lookup(relative_filter)
     if state is None:
-        state = init_state(params, e, n)
-    state = step(params, state, inputs_from_readings(readings, range_m), dt_s)
+        state = filt.init(params, e, n)
+    state = filt.step(params, state, inputs_from_readings(readings, range_m), dt_s)
     out = np.zeros((e, f, n, channel_count(True, True)), dtype=np.float32)
     out[..., :readings.shape[-1]] = readings
-    mean, cov = state.mean[:, 1:], state.cov[:, 1:]  # (E, F, N, 3), (E, F, N, 3, 3): followers observe
-    out[..., EKF_X] = mean[..., 0]
-    out[..., EKF_Y] = mean[..., 1]
-    out[..., EKF_SIGMA] = np.sqrt(np.maximum(cov[..., 0, 0] + cov[..., 1, 1], 0.0))
+    xy, sigma = filt.estimate(state)
+    out[..., EKF_X] = xy[:, 1:, :, 0]  # followers observe: rows 1..N-1
+    out[..., EKF_Y] = xy[:, 1:, :, 1]
+    out[..., EKF_SIGMA] = sigma[:, 1:]
     return out, state
 
 
-def ekf_channels_over(readings: np.ndarray, radio: RadioModel, params: RelativeEkfParams, dt_s: float) -> np.ndarray:
+def ekf_channels_over(readings: np.ndarray, radio: RadioModel, params: RelativeEkfParams, dt_s: float,
+                      relative_filter: str = "ekf") -> np.ndarray:
     """A logged flight's 12-channel readings (T, F, N, 12) widened to 15, as its followers' filters had them.
 
     The filters start at their prior at the first step and see the steps in order, exactly as in
@@ -123,6 +121,6 @@ def ekf_channels_over(readings: np.ndarray, radio: RadioModel, params: RelativeE
     state = None
     for t in range(len(readings)):
         r = readings[t][None]
-        wide, state = with_ekf_channels(r, invert_range_m(radio, r[..., RSS]), params, state, dt_s)
+        wide, state = with_ekf_channels(r, invert_range_m(radio, r[..., RSS]), params, state, dt_s, relative_filter)
         out[t] = wide[0]
     return out

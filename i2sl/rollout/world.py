@@ -155,7 +155,8 @@ class World:
         if not self.sensor.relative_ekf:
             return full, PerceptionState(radio=radio_state, own=own)
         full, ekf = with_ekf_channels(full, invert_range_m(self.radio, full[..., RSS]), self.ekf_params,
-                                      state.ekf if state is not None else None, self.sim.control_dt)
+                                      state.ekf if state is not None else None, self.sim.control_dt,
+                                      self.sensor.relative_filter)
         return full, PerceptionState(radio=radio_state, own=own, ekf=ekf)
 
 

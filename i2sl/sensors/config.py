@@ -229,6 +229,8 @@ class SensorConfig:
     # reading the follower's own estimate of them: 8 more reading channels (i2sl.contracts.readings); family=uwb only
     relative_ekf: bool = False  # each follower runs Li et al.'s relative EKF on these readings (needs messages) and
     # every reading carries its estimate of that agent: x, y and σ, 3 more channels (i2sl.rollout.perception)
+    relative_filter: str = "ekf"  # the filter behind those channels (i2sl.estimation.filters): ekf (Li et al.'s)
+    # or gsf (a Gaussian sum of 8 of those EKFs on the first range circle: finds the bearing sooner)
 
     def __post_init__(self) -> None:
         check(self.frequency_mhz > 0, "sensor.frequency_mhz", self.frequency_mhz, "must be > 0")

@@ -238,12 +238,13 @@ def test_bad_synthetic_scenario_names_the_key(key: str, value: float) -> None:
         synthetic.SyntheticScenario(**{key: value})
 
 
-def test_the_package_imports_only_numpy_contracts_and_errors() -> None:
+def test_the_package_imports_only_numpy_contracts_errors_and_the_registry() -> None:
     import i2sl.estimation as pkg
 
     allowed = ("numpy", "i2sl.contracts", "i2sl.errors", "i2sl.estimation", "__future__", "math", "collections",
                "dataclasses", "types",
-               "ctypes", "os", "shutil", "tempfile", "importlib.resources", "pathlib", "i2sl.atomic")  # the C port's build
+               "ctypes", "os", "shutil", "tempfile", "importlib.resources", "pathlib", "i2sl.atomic",  # the C port's build
+               "i2sl.registry")  # the filters' registry (sensor.relative_filter)
     for path in Path(pkg.__file__).parent.glob("*.py"):
         for node in ast.walk(ast.parse(path.read_text())):
             names = ([a.name for a in node.names] if isinstance(node, ast.Import)

@@ -152,7 +152,8 @@ def replay_commands(cfg: I2SLConfig, log: ReadingsLog,
         log.check_slots(limit, where)
     readings = fed_readings(log.readings(cfg.sensor.sensitivity_dbm), controller, where, log.path)
     if getattr(controller, "ekf", False):  # a model trained on the relative EKF's estimates: its filters run here
-        readings = ekf_channels_over(readings, world.radio, world.ekf_params, cfg.sim.control_dt)
+        readings = ekf_channels_over(readings, world.radio, world.ekf_params, cfg.sim.control_dt,
+                                     world.sensor.relative_filter)
     buffer = world.receiver(getattr(controller, "history", 5))
     controller.reset(1)
     out = np.zeros((log.steps, log.followers, 3), dtype=np.float32)
