@@ -56,18 +56,28 @@ def _inverted(cfg: I2SLConfig, world: World, iteration: int) -> Controller:
     return InvertedController(cfg.flocking, world.radio, history=cfg.model.history, dt_s=cfg.sim.control_dt)
 
 
-def _ekf(cfg: I2SLConfig, world: World, iteration: int) -> Controller:
+def _relative(cfg: I2SLConfig, world: World, relative_filter: str) -> Controller:
+    """The expert on each follower's relative filters (``controller=ekf``: Li et al.'s; ``gsf``: the Gaussian sum)."""
     from i2sl.control.ekf import EkfController
     from i2sl.estimation.relative_ekf import ekf_params
 
     if not cfg.sensor.messages:
-        raise UserError(f"controller=ekf needs each neighbour's message and its own state: sensor={cfg.sensor.profile} "
-                        "has sensor.messages=false (fly sensor=uwb_twr)")
+        raise UserError(f"controller={relative_filter} needs each neighbour's message and its own state: "
+                        f"sensor={cfg.sensor.profile} has sensor.messages=false (fly sensor=uwb_twr)")
     if cfg.sensor.family != "uwb":
-        raise UserError(f"controller=ekf fuses two-way ranges: sensor.family={cfg.sensor.family} is not a ranging radio")
+        raise UserError(f"controller={relative_filter} fuses two-way ranges: sensor.family={cfg.sensor.family} "
+                        "is not a ranging radio")
     u = cfg.sensor.uwb
     return EkfController(cfg.flocking, world.radio, ekf_params(u.range_sigma_m, u.range_bias_m, u.range_bias_per_m),
-                         history=cfg.model.history, dt_s=cfg.sim.control_dt)
+                         history=cfg.model.history, dt_s=cfg.sim.control_dt, relative_filter=relative_filter)
+
+
+def _ekf(cfg: I2SLConfig, world: World, iteration: int) -> Controller:
+    return _relative(cfg, world, "ekf")
+
+
+def _gsf(cfg: I2SLConfig, world: World, iteration: int) -> Controller:
+    return _relative(cfg, world, "gsf")
 
 
 def for_radio(names: list[str], sensor: SensorConfig) -> list[str]:
@@ -168,6 +178,7 @@ CONTROLLERS: Registry[BuildController] = Registry("controller", "a builder (conf
     "learned": _learned,  # the trained network, models/iter<i>/model.safetensors (torch)
     "inverted": _inverted,  # the sensor-inverted expert (the paper's baseline)
     "ekf": _ekf,  # Li et al.'s range-based relative EKF feeding the expert (sensor.messages)
+    "gsf": _gsf,  # the same expert on the Gaussian sum of those EKFs (i2sl.estimation.range_gsf)
     "il4mrc": _il4mrc,  # IL4MRC, models/iter<i>/il4mrc.npz
     "exported": _exported,  # the numpy runner of models/iter<i>/controller.npz (i2sl export)
     "distilled": _distilled,  # the numpy runner of models/iter<i>/controller_small.npz (i2sl distill)

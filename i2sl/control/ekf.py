@@ -34,15 +34,8 @@ from i2sl.contracts.readings import (
     refuse_channels,
 )
 from i2sl.errors import UserError
-from i2sl.estimation.relative_ekf import (
-    RelativeEkfParams,
-    RelativeEkfState,
-    fresh,
-    init_state,
-    inputs_from_readings,
-    relative_position,
-    step,
-)
+from i2sl.estimation.filters import RELATIVE_FILTERS
+from i2sl.estimation.relative_ekf import RelativeEkfParams, inputs_from_readings
 from i2sl.flocking.config import FlockingConfig
 from i2sl.flocking.experts import expert_of_surroundings
 from i2sl.flocking.relative import Surroundings
@@ -51,23 +44,28 @@ from i2sl.sensors.wireless import RadioModel, invert_range_m
 
 
 class EkfController(ReadingsController):
-    """Per follower and agent, Li et al.'s relative EKF; the estimates feed the configured expert."""
+    """Per follower and agent, Li et al.'s relative EKF (or another registered relative filter,
+    ``controller=gsf``: the Gaussian sum); the estimates feed the configured expert."""
 
     name = "ekf"
     messages = True  # reads the 12-channel readings (i2sl.workflow.deployment.replay.reads_messages)
 
     def __init__(self, cfg: FlockingConfig, radio: RadioModel, params: RelativeEkfParams, history: int = 5,
-                 dt_s: float = 0.1, converged_sigma_m: float = 0.5) -> None:
+                 dt_s: float = 0.1, converged_sigma_m: float = 0.5, relative_filter: str = "ekf") -> None:
         """Args: cfg: the expert; radio: the known radio model (its range encoding); params: the filters;
         history: H of the window it is handed; dt_s: control period [s]; converged_sigma_m: the largest
-        horizontal position σ [m] at which a pair's estimate is used."""
+        horizontal position σ [m] at which a pair's estimate is used; relative_filter: the filter's name
+        in :data:`i2sl.estimation.filters.RELATIVE_FILTERS`."""
+        self.filter = RELATIVE_FILTERS.lookup(relative_filter)
+        self.name = relative_filter
         self.cfg = cfg
         self.radio = radio
         self.params = params
         self.history = history
         self.dt_s = dt_s
         self.converged_sigma_m = converged_sigma_m
-        self.state: RelativeEkfState | None = None
+        self.state: object | None = None
+        self._age_s = np.zeros((0, 0, 0))  # (E, F, N) time since each pair's last exchange [s] (inf: never)
         self._last_mig: np.ndarray | None = None
         self._seen = 0  # control steps fed to the filters
         self._own_vel = np.zeros((0, 0, 2))  # each follower's own velocity of the last step [m/s]
@@ -86,10 +84,13 @@ class EkfController(ReadingsController):
             raise UserError("controller=ekf keeps one filter per agent: fly it with sensor.k_strongest=0")
         newest = np.asarray(r[:, :, -1, :, :channel_count(True)], dtype=np.float64)  # (E, F, N, 12)
         if self.state is None:
-            self.state = init_state(self.params, newest.shape[0], newest.shape[2])
+            self.state = self.filter.init(self.params, newest.shape[0], newest.shape[2])
+            self._age_s = np.full(newest.shape[:3], np.inf)
         self._own_vel = newest[:, :, 0, [OWN_VX, OWN_VY]]  # (E, F, 2) [m/s]: the same in every slot
         inputs = inputs_from_readings(newest, invert_range_m(self.radio, newest[..., RSS]))  # lost ones: ignored
-        self.state = step(self.params, self.state, inputs, self.dt_s)
+        self.state = self.filter.step(self.params, self.state, inputs, self.dt_s)
+        got = inputs.received[:, 1:] & ~np.eye(*self._age_s.shape[1:], 1, dtype=bool)  # never a follower's own slot
+        self._age_s = np.where(got, 0.0, self._age_s + self.dt_s)  # the filter's age_s
         self._seen += 1
 
     def command(self, window: ReadingWindow) -> np.ndarray:
@@ -101,9 +102,9 @@ class EkfController(ReadingsController):
         """(E, F, N, 3) estimated p_j - p_i [m], (E, F, N, 3) v_j - v_i [m/s] from the messages, (E, F, N) usable."""
         st = self.state
         assert st is not None
-        rel = relative_position(st)[:, 1:]  # (E, F, N, 3)
-        sigma = np.sqrt(np.maximum(st.cov[:, 1:, :, 0, 0] + st.cov[:, 1:, :, 1, 1], 0.0))  # (E, F, N)
-        ok = fresh(self.params, st)[:, 1:] & (sigma <= self.converged_sigma_m)
+        xy, sigma = self.filter.estimate(st)  # (E, N, N, 2), (E, N, N)
+        rel = np.concatenate([xy, st.height_diff_m[..., None]], -1)[:, 1:]  # (E, F, N, 3) [x, y, h_j - h_i]
+        ok = (self._age_s <= self.params.stale_after_s) & (sigma[:, 1:] <= self.converged_sigma_m)  # fresh, converged
         vel = np.zeros_like(rel)
         vel[..., :2] = st.msg_vel_mps[:, 1:] - self._own_vel[:, :, None, :]
         return rel, vel, ok

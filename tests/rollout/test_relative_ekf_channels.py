@@ -133,18 +133,28 @@ def test_the_filter_without_messages_is_refused_in_one_line(overrides: list[str]
 
 
 def test_the_gaussian_sum_fills_the_same_channels_and_replays_into_them(flown) -> None:  # noqa: ANN001
-    """``sensor.relative_filter=gsf``: the same 12 channels, other estimates in 12..14, closer to the
-    truth than Li et al.'s here, and a 12-channel log replays into exactly them."""
+    """``sensor.relative_filter=gsf``: the same 12 channels, its own estimates in 12..14 (its convergence
+    is tests/estimation/test_range_gsf.py's), and a 12-channel log replays into exactly them."""
     ekf, _, _ = flown
     gsf, world = sensed(["sensor.relative_ekf=true", "sensor.relative_filter=gsf"])
     np.testing.assert_array_equal(gsf[..., :12], ekf[..., :12])
     assert not np.array_equal(gsf[..., EKF], ekf[..., EKF])
-    truth = trajectory(world.sim.control_dt)[0][-1]
-    rel = truth[:, None, :, :2] - truth[:, 1:, None, :2]
-    off = ~np.eye(F, F + 1, 1, dtype=bool)  # not a follower's reading of itself
-    err = {name: np.median(np.linalg.norm(w[-1][..., EKF][..., :2] - rel, axis=-1)[:, off]) for name, w in
-           (("ekf", ekf), ("gsf", gsf))}
-    assert err["gsf"] < err["ekf"]
     for e in range(E):
         again = ekf_channels_over(gsf[:, e, :, :, :12], world.radio, world.ekf_params, world.sim.control_dt, "gsf")
         np.testing.assert_array_equal(again, gsf[:, e])
+
+
+def test_controller_gsf_is_the_expert_on_the_gaussian_sum_of_the_channels(flown) -> None:  # noqa: ANN001
+    """``controller=gsf`` runs the filter ``sensor.relative_filter=gsf`` writes into channels 12..14."""
+    gsf, world = sensed(["sensor.relative_ekf=true", "sensor.relative_filter=gsf"])
+    cfg = load_config([*TWR, "controller=gsf"])[0]
+    from i2sl.workflow.build import make_controller
+
+    ctrl = make_controller(cfg, world)
+    assert isinstance(ctrl, EkfController) and ctrl.name == "gsf"
+    ctrl.reset(E)
+    for k in range(T):
+        ctrl.observe(ReadingWindow(gsf[k][:, :, None]))
+        rel, _, _ = ctrl.estimates()
+        np.testing.assert_allclose(gsf[k][..., EKF_X], rel[..., 0], atol=1e-3)
+        np.testing.assert_allclose(gsf[k][..., EKF_Y], rel[..., 1], atol=1e-3)
