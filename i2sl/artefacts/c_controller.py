@@ -15,7 +15,7 @@ import numpy as np
 
 from i2sl.artefacts.layout import C_HEADER, C_LIBRARY
 from i2sl.artefacts.runner import ExportedRunner, check_channels
-from i2sl.contracts.readings import ReadingWindow, channel_count
+from i2sl.contracts.readings import WIDTHS, ReadingWindow, channel_count
 from i2sl.errors import UserError
 
 
@@ -57,12 +57,14 @@ class CController(ExportedRunner):
             self.history, self.slots = int(d["I2SL_HISTORY"]), int(d["I2SL_SLOTS"])
             self.vmax_ms, self.floor_dbm = float(d["I2SL_VMAX_MS"].rstrip("f")), float(d["I2SL_FLOOR_DBM"].rstrip("f"))
             self.followers = int(d["I2SL_TRAINED_FOLLOWERS"])
-            self.raw_channels = int(d["I2SL_CHANNELS"])  # 4, or 12 with the messages
+            self.raw_channels = int(d["I2SL_CHANNELS"])  # 4, 12 with the messages, 15 with the relative filter
         except KeyError as exc:
             raise UserError(f"{header}: no {exc} (export it again: `i2sl export format=c`)") from None
-        if self.raw_channels not in (channel_count(False), channel_count(True)):
-            raise UserError(f"{header}: I2SL_CHANNELS {self.raw_channels}, not 4 or 12 (export it again)")
-        self.messages = self.raw_channels == channel_count(True)
+        if self.raw_channels not in WIDTHS:
+            raise UserError(f"{header}: I2SL_CHANNELS {self.raw_channels}, not one of {WIDTHS} (export it again)")
+        self.messages = self.raw_channels > channel_count(False)
+        ekf = self.raw_channels == channel_count(True, True)
+        self.relative_filter = d.get("I2SL_RELATIVE_FILTER", '"ekf"').strip('"') if ekf else None
         self.source = str(header)
         self.kind = "paper" if "I2SL_KIND_PAPER" in d else "set"
         self.baked_vmax_ms = self.vmax_ms  # the bound is in the code
@@ -89,7 +91,7 @@ class CController(ExportedRunner):
         The shape is checked before the C code reads the memory: C is the header's I2SL_CHANNELS.
         """
         r = np.ascontiguousarray(slots, dtype=np.float32)
-        check_channels(r, self.raw_channels, self.source, self.messages)
+        check_channels(r, self.raw_channels, self.source, self.messages, self.relative_filter is not None)
         if r.ndim != 4 or r.shape[2] != self.history:
             raise UserError(f"windows of shape {r.shape}: the C controller takes (B, 1 + K, {self.history}, "
                             f"{self.raw_channels})")

@@ -75,6 +75,11 @@ MESSAGES_DOC = """ * 1 azimuth [rad, world frame; 0 for a range-only radio], 2 e
  * every slot. A reading whose channels 0..7 are not all finite, or not valid, is replaced by the
  * lost value (RSS {floor:g} dBm, zero angles and message); channels 8..11 are kept, a non-finite
  * one reads 0 (sensor.messages, i2sl.contracts.readings)."""
+FILTER_DOC = """
+ * 12..14 the follower's relative filter on that agent (sensor.relative_filter={name}): its x, y
+ * relative to the follower [m, world frame] and their σ [m]. The firmware runs that filter ahead
+ * of this network ({port}); like the own state, kept when the reading is lost."""
+FILTER_PORTS = {"ekf": "its C port: i2sl/estimation/c_src/relative_ekf.c", "gsf": "no C port of it in i2sl yet"}
 
 
 def _encode_fn(net: object) -> str:
@@ -94,8 +99,9 @@ static int encode(const float raw[4], float e[I2SL_ENC]) {{
     return ok;
 }}"""
     first = 5 if sincos else 4  # the encoded index of the message's first channel
+    kept = net.raw_channels - OWN.start  # the own state (4), and with the relative filter its estimate (3)
     return f"""/* The standardised encoding of one reading; returns 1 if it was received and finite. Channels
- * 0..7 decide and are replaced by LOST when it was not; the own state 8..11 is kept (0 if not finite). */
+ * 0..7 decide and are replaced by LOST when it was not; channels 8..{net.raw_channels - 1} are kept (0 if not finite). */
 static int encode(const float raw[I2SL_CHANNELS], float e[I2SL_ENC]) {{
     const float *r = raw;
     int ok = raw[3] > 0.5f;
@@ -104,10 +110,22 @@ static int encode(const float raw[I2SL_CHANNELS], float e[I2SL_ENC]) {{
     if (!ok) r = LOST;
 {link}
     for (t = 0; t < 4; ++t) e[{first} + t] = r[4 + t];
-    for (t = 0; t < 4; ++t) e[{first + 4} + t] = isfinite(raw[{OWN.start} + t]) ? raw[{OWN.start} + t] : 0.0f;
+    for (t = 0; t < {kept}; ++t) e[{first + 4} + t] = isfinite(raw[{OWN.start} + t]) ? raw[{OWN.start} + t] : 0.0f;
     for (t = 0; t < I2SL_ENC; ++t) e[t] = (e[t] - MEAN[t]) / STD[t];
     return ok;
 }}"""
+
+
+def _filter_doc(net: object) -> str:
+    """The header's lines on channels 12..14 (a model reading the relative filter), else nothing."""
+    if not net.ekf:
+        return ""
+    return FILTER_DOC.format(name=net.relative_filter, port=FILTER_PORTS.get(net.relative_filter, "a user filter"))
+
+
+def _filter_define(net: object) -> str:
+    """``#define I2SL_RELATIVE_FILTER "<name>"`` for a model reading the relative filter, else nothing."""
+    return f'\n#define I2SL_RELATIVE_FILTER "{net.relative_filter}"' if net.ekf else ""
 
 
 def c_sources(net: object, *, source_sha256: str, radio: str, slots: int | None = None) -> tuple[str, str]:
@@ -137,7 +155,7 @@ def c_sources(net: object, *, source_sha256: str, radio: str, slots: int | None 
  * docs/onboard.md). Slot 0 is the leader; slots 1..neighbours are the
  * other followers (ascending id) or the k strongest, never the follower itself. h = 0 is the
  * oldest of I2SL_HISTORY states, h = I2SL_HISTORY - 1 the newest. Channels: 0 RSS [dBm],
-{(MESSAGES_DOC if net.messages else LINK_DOC).format(floor=net.floor_dbm)}
+{(MESSAGES_DOC if net.messages else LINK_DOC).format(floor=net.floor_dbm)}{_filter_doc(net)}
  * Units out: command[3] = (vx, vy, vz) [m/s], norm bounded by I2SL_VMAX_MS.
  * C99, no heap, no mutable globals; needs only <math.h> and <stdint.h>.
  */
@@ -153,7 +171,7 @@ def c_sources(net: object, *, source_sha256: str, radio: str, slots: int | None 
 #define I2SL_FLOOR_DBM {_literal(float(net.floor_dbm))} /* RSS of a lost reading: the sensor sensitivity it was trained with */
 #define I2SL_TRAINED_FOLLOWERS {net.followers}
 #define I2SL_KIND_{net.kind.upper()} 1
-#define I2SL_MODEL_SHA256 "{source_sha256}"
+#define I2SL_MODEL_SHA256 "{source_sha256}"{_filter_define(net)}
 
 /* One follower's decision. neighbours: the slots 1..neighbours that hold neighbour readings
  * ({'1..I2SL_SLOTS - 1' if net.kind == 'set' else 'exactly I2SL_SLOTS - 1: a paper network'}). Returns 0, or -1 if neighbours is out of range

@@ -114,18 +114,19 @@ def _encode(g: _Graph, r: str, net: object) -> tuple[str, str]:
 
 
 def _encode_messages(g: _Graph, r: str, net: object) -> tuple[str, str]:
-    """:func:`_encode` of 12-channel readings: the link and message channels (0..7) decide and are
-    cleared when lost, the own state (8..11) stays, a non-finite own value reads 0 (features.sanitize)."""
+    """:func:`_encode` of 12- or 15-channel readings: the link and message channels (0..7) decide and are
+    cleared when lost, the own state (8..11) and the relative filter's estimate (12..14) stay, a
+    non-finite one reads 0 (features.sanitize)."""
     ax = g.const([-1], "ax", np.int64)
     cut = lambda a, b: g.op("Slice", r, g.const([a], "s", np.int64), g.const([b], "s", np.int64), ax)  # noqa: E731
-    link, own = cut(0, OWN.start), cut(OWN.start, OWN.stop)  # (..., 8), (..., 4)
+    link, own = cut(0, OWN.start), cut(OWN.start, net.raw_channels)  # (..., 8), (..., 4 or 7)
     finite = g.op("Not", g.op("Or", g.op("IsNaN", link), g.op("IsInf", link)))  # (..., 8) bool
     valid = g.op("Greater", g.op("Gather", r, g.const(3, "valid_ch", np.int64), axis=-1), g.const(0.5))
     ok = g.op("And", g.op("Cast", g.op("ReduceMin", g.op("Cast", finite, to=g.tp.INT32), ax, keepdims=0),
                           to=g.tp.BOOL), valid)
     lost = g.const([net.floor_dbm] + [0.0] * (OWN.start - 1), "lost")
     clean = g.op("Where", g.op("Unsqueeze", ok, ax), link, lost)  # (..., 8)
-    own = g.op("Where", g.op("Or", g.op("IsNaN", own), g.op("IsInf", own)), g.const([0.0]), own)  # (..., 4)
+    own = g.op("Where", g.op("Or", g.op("IsNaN", own), g.op("IsInf", own)), g.const([0.0]), own)  # (..., 4 or 7)
     if net.encoding == "sincos":
         ch = [g.op("Gather", clean, g.const([c], "ch", np.int64), axis=-1) for c in range(4)]
         msg = g.op("Slice", clean, g.const([4], "s", np.int64), g.const([OWN.start], "s", np.int64), ax)
@@ -142,7 +143,7 @@ def onnx_model(net: object, meta: dict, *, source_sha256: str, radio: str) -> ob
     g = _Graph()
     h, c = net.history, net.channels
     k_dim = "neighbours" if net.kind == "set" else net.followers - 1
-    raw = net.raw_channels  # 4, or 12 with the messages
+    raw = net.raw_channels  # 4, 12 with the messages, 15 with the relative filter
     lead_in = helper.make_tensor_value_info("leader", tp.FLOAT, ["batch", h, raw])
     nb_in = helper.make_tensor_value_info("neighbours", tp.FLOAT, ["batch", k_dim, h, raw])
     enc_lead, _ = _encode(g, "leader", net)  # (B, H, C)
@@ -180,10 +181,12 @@ def onnx_model(net: object, meta: dict, *, source_sha256: str, radio: str) -> ob
                               producer_name="i2sl", doc_string=__doc__.splitlines()[0])
     model.ir_version = 8  # readable by every ONNX Runtime since 1.14
     props = {"format": FORMAT, "kind": net.kind, "pooling": net.pooling, "history": str(h),
-             "encoding": net.encoding, "channels": ",".join(channel_names(net.messages)),
+             "encoding": net.encoding, "channels": ",".join(channel_names(net.messages, net.ekf)),
              "trained_followers": str(net.followers), "floor_dbm": repr(float(net.floor_dbm)),
              "radio": radio, "vmax_ms": repr(float(net.vmax_ms)),
              "source_controller_sha256": source_sha256, "source": json.dumps(meta.get("source", {}), sort_keys=True)}
+    if net.ekf:  # channels 12..14: that filter's estimates, which the firmware runs ahead of the network
+        props["relative_filter"] = net.relative_filter
     helper.set_model_props(model, props)
     onnx.checker.check_model(model, full_check=True)
     return model

@@ -25,7 +25,8 @@ MODEL_CONTROLLERS = ("learned", "exported", "distilled", "onnx", "c")  # control
 def refuse_unfit(path: str | Path, kind: str, trained_followers: int, trained_floor_dbm: float, *, followers: int,
                  floor_dbm: float, baked_vmax_ms: float | None = None, vmax_ms: float | None = None,
                  k_strongest: int | None = None, trained_messages: bool = False,
-                 messages: bool | None = None) -> None:
+                 messages: bool | None = None, trained_filter: str | None = None,
+                 relative_filter: str | None = None) -> None:
     """Refuse a model that cannot fly this swarm and radio.
 
     Args:
@@ -39,7 +40,10 @@ def refuse_unfit(path: str | Path, kind: str, trained_followers: int, trained_fl
         vmax_ms: ``flocking.vmax_ms`` of this run [m/s] (checked against ``baked_vmax_ms``).
         k_strongest: ``sensor.k_strongest`` of this run, where the loader checks it (the checkpoint's).
         trained_messages: the model reads the 8 message and own-state channels (``sensor.messages``).
-        messages: ``sensor.messages`` of this run (None: not checked here).
+        messages: ``sensor.messages`` of this run (None: not checked here, nor the filter).
+        trained_filter: the relative filter whose channels the model reads (``sensor.relative_filter``
+            of its training run, with ``sensor.relative_ekf``), None when it reads none.
+        relative_filter: the same of this run (checked with ``messages``).
 
     Raises:
         UserError: another vmax than the one built in; a ``paper`` network of another swarm size, or
@@ -56,6 +60,8 @@ def refuse_unfit(path: str | Path, kind: str, trained_followers: int, trained_fl
                         "follower in id order; the k strongest neighbours need model=set")
     if messages is not None and trained_messages != messages:
         raise UserError(refuse_channels(path, trained_messages))
+    if messages is not None and trained_filter != relative_filter:
+        raise UserError(refuse_filter(path, trained_filter, relative_filter))
     if trained_floor_dbm != floor_dbm:
         raise UserError(f"{path}: trained with sensor sensitivity {trained_floor_dbm} dBm, "
                         f"this run's sensor.sensitivity_dbm is {floor_dbm}")
@@ -107,8 +113,11 @@ def trained_radio_note(path: str | Path, trained: dict | None, flown: dict) -> d
     return {"trained": t_name, "flown": f_name, "differs": differs, "model": str(path), "message": msg}
 
 
-def refuse_relative_ekf(source: Path) -> str:
-    """The line refusing to export or distill a model that reads the relative-EKF channels."""
-    return (f"{source}: trained with sensor.relative_ekf=true, so it reads the relative EKF's estimates (15 channels "
-            "per reading): its exports would need that filter on board ahead of the network, and no format "
-            "carries it yet (the filter's own C port is i2sl/estimation/c_src/relative_ekf.c); fly it in i2sl")
+def refuse_filter(path: str | Path, trained: str | None, flown: str | None) -> str:
+    """The line refusing a model whose relative-filter channels (12..14) this run fills otherwise or not at all."""
+    if trained is None:
+        return (f"{path}: the model reads no relative filter's estimates; this run's readings carry "
+                f"sensor.relative_filter={flown}'s: fly it with sensor.relative_ekf=false")
+    return (f"{path}: the model reads the estimates of sensor.relative_filter={trained} (channels 12..14); this run "
+            + (f"fills them with {flown}'s" if flown else "has none") +
+            f": fly it with sensor.relative_ekf=true sensor.relative_filter={trained}")

@@ -29,7 +29,16 @@ import numpy as np
 from i2sl.artefacts.controller_file import load_controller_file
 from i2sl.artefacts.onboard_plans import FollowerPlan, Scratch, SetPlan, SetScratch, activation
 from i2sl.artefacts.runner import ExportedRunner, check_channels
-from i2sl.contracts.readings import AZ, EL, OWN, RSS, VALID, ReadingWindow, neighbour_index
+from i2sl.contracts.readings import (
+    AZ,
+    EL,
+    OWN,
+    RSS,
+    VALID,
+    ReadingWindow,
+    channel_count,
+    neighbour_index,
+)
 from i2sl.errors import UserError
 
 LINK_CHANNELS = {"raw": 4, "sincos": 5}  # encoded link channels per reading (i2sl.policy.features)
@@ -61,7 +70,9 @@ class OnboardNet:
             self.layers = int(model["layers"])
             self.vmax_ms = float(meta["vmax_ms"])
             self.messages = bool(layout.get("messages", False))  # absent from the files of older models
-            self.raw_channels = OWN.stop if self.messages else VALID + 1  # 12, or the 4 link channels
+            self.ekf = bool(layout.get("ekf", False))  # the relative filter's 3 channels (sensor.relative_ekf)
+            self.relative_filter = str(layout.get("relative_filter", "ekf")) if self.ekf else None
+            self.raw_channels = channel_count(self.messages, self.ekf)  # 4, 12 with the messages, 15 with the filter
             self.link = LINK_CHANNELS[self.encoding]  # encoded link channels; the 8 state ones follow as they are
             self.channels = self.link + self.raw_channels - (VALID + 1)
             self.pooling = str(model.get("pooling", "mean"))
@@ -93,8 +104,9 @@ class OnboardNet:
         if self.mean.shape != (self.channels,) or self.std.shape != (self.channels,):
             raise UserError(f"{source}: normalisation has shape {self.mean.shape}, expected ({self.channels},)")
         self.source = source
-        # a lost reading clears the encoded link and message channels (the first `cleared`), never the own state
-        self.cleared = self.channels - (OWN.stop - OWN.start if self.messages else 0)
+        # a lost reading clears the encoded link and message channels (the first `cleared`), never the own
+        # state or the relative filter's estimate (raw channels 8 onwards, i2sl.contracts.readings.lost_mask)
+        self.cleared = self.channels - (self.raw_channels - OWN.start if self.messages else 0)
         self.lost = np.zeros(self.cleared, np.float32)  # those channels of a lost reading (before standardisation)
         self.lost[RSS] = self.floor_dbm
         if self.encoding == "sincos":
@@ -137,7 +149,7 @@ class OnboardNet:
 
     def check_channels(self, readings: np.ndarray) -> None:
         """Refuse raw readings (..., C) whose channel count is not the model's (one line)."""
-        check_channels(readings, self.raw_channels, self.source, self.messages)
+        check_channels(readings, self.raw_channels, self.source, self.messages, self.ekf)
 
     def _encode(self, r: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Standardised encoding ``out`` (..., C) of raw readings ``r`` (..., 4 or 12); returns (...,) ok."""
@@ -372,6 +384,7 @@ class OnboardController(ExportedRunner):
         self.history = net.history
         self.kind, self.followers, self.floor_dbm = net.kind, net.followers, net.floor_dbm
         self.messages, self.raw_channels, self.source = net.messages, net.raw_channels, net.source
+        self.relative_filter = net.relative_filter
         self.name = name
         self.chunk = chunk
         self._keep: dict[tuple[int, int], np.ndarray] = {}

@@ -24,7 +24,7 @@ class OnboardNet(Protocol):
     history: int  # H
     channels: int  # encoded channels per reading
     link: int  # encoded link channels (4 raw, 5 sincos); the message and own-state ones follow
-    raw_channels: int  # channels of a raw reading: 4, or 12 with the messages
+    raw_channels: int  # channels of a raw reading: 4, 12 with the messages, 15 with the relative filter
     floor_dbm: float  # RSS of a lost reading [dBm]
     mean: np.ndarray  # (C,) training mean per channel
     std: np.ndarray  # (C,) training std per channel
@@ -190,7 +190,7 @@ class FollowerPlan:
         self.az, self.sin = self.x[:, 1:c * h:c], self.x[:, c * h:(c + 1) * h]
         self.fin = np.empty((slots, h, c), bool)
         self.link = self.raw[..., :OWN.start]  # (S, H, 4 or 8) the channels a lost reading clears (a view)
-        self.own = self.raw[..., OWN] if c > OWN.start else None  # (S, H, 4) the own state, with messages
+        self.own = self.raw[..., OWN.start:] if c > OWN.start else None  # (S, H, 4 or 7) own state (and filter)
         self.bufs = [(np.empty((slots, w.shape[1]), f32), np.empty((slots, w.shape[1]), f32)) for w, _ in self.layers]
         self.lost = np.zeros(self.link.shape[-1], f32)  # a lost reading's link (and message) channels
         self.lost[RSS] = net.floor_dbm
@@ -207,7 +207,7 @@ class FollowerPlan:
         else:  # the link and message channels decide
             fin = np.isfinite(raw, out=self.fin)
             ok = fin[..., :OWN.start].all(axis=-1)
-            self.own[~fin[..., OWN]] = 0.0
+            self.own[~fin[..., OWN.start:]] = 0.0
         ok &= raw[..., VALID] > 0.5
         self.link[~ok] = self.lost
         if self.centre is not None:

@@ -12,7 +12,7 @@ import numpy as np
 
 from i2sl.artefacts.export_onnx import FORMAT
 from i2sl.artefacts.runner import ExportedRunner, check_channels
-from i2sl.contracts.readings import ReadingWindow, channel_count, channel_names
+from i2sl.contracts.readings import WIDTHS, ReadingWindow, channel_count, channel_names
 from i2sl.errors import UserError
 
 
@@ -44,10 +44,12 @@ class OnnxController(ExportedRunner):
         self.floor_dbm = float(self.meta["floor_dbm"])
         self.vmax_ms = float(self.meta["vmax_ms"])
         self.baked_vmax_ms = self.vmax_ms  # the bound is in the graph
-        self.raw_channels = len(self.meta.get("channels", ",".join(channel_names(False))).split(","))  # 4, or 12 with the messages
-        if self.raw_channels not in (channel_count(False), channel_count(True)):
-            raise UserError(f"{path}: records {self.raw_channels} reading channels, not 4 or 12 (export it again)")
-        self.messages = self.raw_channels == channel_count(True)
+        self.raw_channels = len(self.meta.get("channels", ",".join(channel_names(False))).split(","))  # 4, 12 or 15
+        if self.raw_channels not in WIDTHS:
+            raise UserError(f"{path}: records {self.raw_channels} reading channels, not one of {WIDTHS} (export it again)")
+        self.messages = self.raw_channels > channel_count(False)
+        ekf = self.raw_channels == channel_count(True, True)
+        self.relative_filter = str(self.meta.get("relative_filter", "ekf")) if ekf else None
         self.source = str(path)
 
     @classmethod
@@ -57,8 +59,9 @@ class OnnxController(ExportedRunner):
 
     def decide(self, leader: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
         """(B, 3) float32 commands [m/s] of (B, H, C) leader and (B, K, H, C) neighbour windows."""
-        check_channels(leader, self.raw_channels, self.source, self.messages)
-        check_channels(neighbours, self.raw_channels, self.source, self.messages)
+        ekf = self.relative_filter is not None
+        check_channels(leader, self.raw_channels, self.source, self.messages, ekf)
+        check_channels(neighbours, self.raw_channels, self.source, self.messages, ekf)
         return self.session.run(["command"], {"leader": np.ascontiguousarray(leader, dtype=np.float32),
                                               "neighbours": np.ascontiguousarray(neighbours, dtype=np.float32)})[0]
 

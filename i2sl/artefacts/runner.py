@@ -22,10 +22,10 @@ from i2sl.contracts.readings import ReadingWindow, channel_count, refuse_channel
 from i2sl.errors import UserError
 
 
-def check_channels(readings: np.ndarray, channels: int, source: str, messages: bool) -> None:
+def check_channels(readings: np.ndarray, channels: int, source: str, messages: bool, ekf: bool = False) -> None:
     """Refuse raw readings (..., C) whose channel count C is not the model's ``channels`` (one line)."""
     if readings.shape[-1] != channels:
-        raise UserError(refuse_channels(source, messages))
+        raise UserError(refuse_channels(source, messages, ekf, readings.shape[-1]))
 
 
 class ExportedRunner(ReadingsController):
@@ -38,7 +38,8 @@ class ExportedRunner(ReadingsController):
     floor_dbm: float  # the sensor sensitivity it was trained with [dBm]
     baked_vmax_ms: float | None = None  # the command bound built into its code (ONNX, C) [m/s], or None
     messages: bool = False  # it reads the 8 message and own-state channels (sensor.messages)
-    raw_channels: int = channel_count(False)  # channels per reading it takes: 4, or 12 with the messages
+    relative_filter: str | None = None  # and the 3 channels of this relative filter (sensor.relative_ekf)
+    raw_channels: int = channel_count(False)  # channels per reading it takes: 4, 12 with the messages, 15 with a filter
     source: str = ""  # its artefact (named when readings of another channel count are refused)
 
     @classmethod
@@ -60,16 +61,18 @@ class ExportedRunner(ReadingsController):
         e, f, h = window.readings.shape[:3]
         if h != self.history:
             raise ValueError(f"reading window has {h} states, the model needs {self.history}")
-        check_channels(window.readings, self.raw_channels, self.source or f"the {self.what}", self.messages)
+        check_channels(window.readings, self.raw_channels, self.source or f"the {self.what}", self.messages,
+                       self.relative_filter is not None)
         return np.asarray(self.decide_window(window)).reshape(e, f, 3).astype(np.float64, copy=False)
 
     @classmethod
     def load(cls, path: str | Path, *, vmax_ms: float, followers: int, floor_dbm: float, hint: str,
-             name: str | None = None, messages: bool | None = None) -> Self:
+             name: str | None = None, messages: bool | None = None, relative_filter: str | None = None) -> Self:
         """The runner of ``path``, refusing a missing artefact or one that cannot fly this swarm as configured.
 
         ``messages`` is ``sensor.messages`` of this run (None: not checked here; :meth:`command`
-        still refuses readings of another channel count).
+        still refuses readings of another channel count); ``relative_filter`` the filter behind its
+        channels 12..14 (None: none), checked with it.
 
         Raises:
             UserError: a missing or damaged artefact (``hint`` says how to make it); a misfit
@@ -82,5 +85,5 @@ class ExportedRunner(ReadingsController):
         ctrl = cls.open(path, vmax_ms=vmax_ms, name=name or cls.name)
         refuse_unfit(where, ctrl.kind, ctrl.followers, ctrl.floor_dbm, followers=followers, floor_dbm=floor_dbm,
                      baked_vmax_ms=ctrl.baked_vmax_ms, vmax_ms=vmax_ms, trained_messages=ctrl.messages,
-                     messages=messages)
+                     messages=messages, trained_filter=ctrl.relative_filter, relative_filter=relative_filter)
         return ctrl

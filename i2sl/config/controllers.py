@@ -110,7 +110,8 @@ def load_learned(cfg: I2SLConfig, iteration: int, followers: int) -> ReadingsCon
     ctrl = load_learned_controller(path, cfg.flocking.vmax_ms)
     refuse_unfit(path, ctrl.kind, ctrl.followers, ctrl.floor_dbm, followers=followers,
                  floor_dbm=cfg.sensor.sensitivity_dbm, k_strongest=cfg.sensor.k_strongest,
-                 trained_messages=ctrl.messages, messages=cfg.sensor.messages)
+                 trained_messages=ctrl.messages, messages=cfg.sensor.messages,
+                 trained_filter=ctrl.relative_filter, relative_filter=flown_filter(cfg))
     return ctrl
 
 
@@ -159,7 +160,12 @@ def _c(cfg: I2SLConfig, world: World, iteration: int) -> Controller:
 def _fit(cfg: I2SLConfig) -> dict:
     """What an exported runner is checked against (:meth:`i2sl.artefacts.runner.ExportedRunner.load`)."""
     return {"vmax_ms": cfg.flocking.vmax_ms, "followers": cfg.swarm.followers, "floor_dbm": cfg.sensor.sensitivity_dbm,
-            "messages": cfg.sensor.messages}
+            "messages": cfg.sensor.messages, "relative_filter": flown_filter(cfg)}
+
+
+def flown_filter(cfg: I2SLConfig) -> str | None:
+    """The relative filter behind this run's reading channels 12..14, None without them."""
+    return cfg.sensor.relative_filter if cfg.sensor.relative_ekf else None
 
 
 def _custom(cfg: I2SLConfig, world: World, iteration: int) -> Controller:

@@ -42,6 +42,8 @@ class FeatureLayout:
         followers: swarm size F the model was trained for.
         floor_dbm: RSS written for lost readings (the sensitivity) [dBm].
         messages: readings carry the 8 message and own-state channels (``sensor.messages``).
+        ekf: readings carry the relative filter's 3 channels (``sensor.relative_ekf``), from the
+            filter ``relative_filter`` (``sensor.relative_filter``).
     """
 
     encoding: str
@@ -50,6 +52,7 @@ class FeatureLayout:
     floor_dbm: float
     messages: bool = False
     ekf: bool = False
+    relative_filter: str = "ekf"  # with ekf: the filter behind channels 12..14 (sensor.relative_filter)
 
     @property
     def channels(self) -> int:
@@ -74,6 +77,7 @@ class FeatureLayout:
             out["messages"] = True
         if self.ekf:
             out["ekf"] = True
+            out["relative_filter"] = self.relative_filter  # older files lack it: they were all ekf's
         return out
 
 

@@ -1,6 +1,6 @@
 """A model trained on the relative EKF's channels (``sensor.relative_ekf``, 15 per reading): it flies
-15-channel readings, refuses others in one line, saves its layout, and is refused by export and
-distill (no format carries the filter ahead of the network)."""
+15-channel readings, refuses others in one line, saves its layout with its filter's name, and
+exports (the formats' equality with torch: tests/artefacts/test_filter_channels.py)."""
 
 from __future__ import annotations
 
@@ -60,12 +60,13 @@ def test_it_reads_the_estimate_and_refuses_12_channels_in_one_line() -> None:
     assert "\n" not in str(info.value)
 
 
-def test_the_layout_round_trips_and_export_is_refused(tmp_path: Path) -> None:
+def test_the_layout_round_trips_with_its_filter_and_exports(tmp_path: Path) -> None:
+    from i2sl.artefacts.onboard import load_onboard_net
+
     net, cfg = net15()
     path = save_checkpoint(tmp_path / "model.safetensors", net, cfg, {"iteration": 1})
     again, _, _ = load_checkpoint(path)
-    assert again.layout.ekf and again.layout == net.layout
-    with pytest.raises(UserError) as info:
-        export_model(path, tmp_path / "controller.npz", 0.6)
-    assert "sensor.relative_ekf=true" in str(info.value) and "\n" not in str(info.value)
-    assert not (tmp_path / "controller.npz").exists()
+    assert again.layout.ekf and again.layout == net.layout and again.layout.relative_filter == "ekf"
+    facts = export_model(path, tmp_path / "controller.npz", 0.6)
+    on = load_onboard_net(Path(facts["controller"]))
+    assert on.raw_channels == 15 and on.relative_filter == "ekf"

@@ -19,13 +19,10 @@ from i2sl.errors import UserError
 def export_model(source: Path, out: Path, vmax_ms: float) -> dict:
     """Export the checkpoint ``source`` to the controller file ``out``; facts about it."""
     from i2sl.artefacts.export_npz import export_net
-    from i2sl.artefacts.fit import refuse_relative_ekf
     from i2sl.artefacts.onboard import load_onboard_net
     from i2sl.policy.checkpoint import load_checkpoint, read_header
 
     net, model_cfg, meta = load_checkpoint(source)
-    if net.layout.ekf:
-        raise UserError(refuse_relative_ekf(source))
     src = {"checkpoint": str(source), "tensor_sha256": read_header(source)["tensor_sha256"],
            "iteration": meta.get("iteration"), "dataset_version": meta.get("dataset_version")}
     path = export_net(out, net, model_cfg, vmax_ms=vmax_ms, source=src)

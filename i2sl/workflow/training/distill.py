@@ -21,7 +21,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from i2sl.artefacts.fit import refuse_relative_ekf
+from i2sl.artefacts.fit import refuse_filter
 from i2sl.artefacts.layout import (
     controller_path,
     distill_summary_path,
@@ -92,8 +92,10 @@ def run_distill(cfg: I2SLConfig, config: dict, on_round: Callable[[int], None] |
     if not teacher_file.is_file():
         raise UserError(f"no model for iteration {it}: {teacher_file} is missing (run `i2sl train iteration={it}`)")
     teacher, teacher_cfg, _ = load_checkpoint(teacher_file)
-    if teacher.layout.ekf:
-        raise UserError(refuse_relative_ekf(teacher_file))
+    trained_filter = teacher.layout.relative_filter if teacher.layout.ekf else None
+    flown = cfg.sensor.relative_filter if cfg.sensor.relative_ekf else None
+    if trained_filter != flown:  # the student flies this run's readings: their channels 12..14 must be the teacher's
+        raise UserError(refuse_filter(teacher_file, trained_filter, flown))
     if teacher.layout.floor_dbm != cfg.sensor.sensitivity_dbm:
         raise UserError(f"{teacher_file}: trained with sensor sensitivity {teacher.layout.floor_dbm} dBm, "
                         f"this run's sensor.sensitivity_dbm is {cfg.sensor.sensitivity_dbm}")
@@ -101,7 +103,8 @@ def run_distill(cfg: I2SLConfig, config: dict, on_round: Callable[[int], None] |
     if teacher_cfg.name == "paper" and followers != cfg.swarm.followers:
         raise UserError(f"swarm.followers={cfg.swarm.followers}: the teacher is a model=paper network for {followers}")
     layout = FeatureLayout(encoding=cfg.model.angle_encoding, history=cfg.model.history, followers=followers,
-                           floor_dbm=cfg.sensor.sensitivity_dbm, messages=teacher.layout.messages)
+                           floor_dbm=cfg.sensor.sensitivity_dbm, messages=teacher.layout.messages,
+                           ekf=teacher.layout.ekf, relative_filter=teacher.layout.relative_filter)
     trainer = dataclasses.replace(cfg.trainer, max_epochs=cfg.distill.epochs)
     by_teacher = cfg.distill.teacher == "model"
     train = relabel(data, *teacher_labels(teacher, data)) if by_teacher else data

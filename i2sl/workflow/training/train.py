@@ -70,7 +70,7 @@ def run_train(cfg: I2SLConfig, config: dict, on_batch: Callable[[int, int, int],
     data, followers = load_training_data(path, split=cfg.model.pooling == "split")
     layout = FeatureLayout(encoding=cfg.model.angle_encoding, history=cfg.model.history, followers=followers,
                            floor_dbm=cfg.sensor.sensitivity_dbm, messages=data.leader.shape[-1] > channel_count(False),
-                           ekf=data.leader.shape[-1] > channel_count(True))
+                           ekf=data.leader.shape[-1] > channel_count(True), relative_filter=cfg.sensor.relative_filter)
     init = None
     prev = model_path(cfg.paths.models, it - 1)
     if it >= 2 and cfg.iteration.init_from == "previous" and prev.is_file():
