@@ -90,11 +90,21 @@ def read_header(path: Path) -> dict:
         raise UserError(f"{path}: checkpoint metadata is damaged") from None
 
 
+def _layout_fields(head: dict) -> dict:
+    """The header's layout; a relative-filter model saved before its layout named the filter takes
+    the name from its training config (``sensor.relative_filter``, absent before the Gaussian sum: ekf)."""
+    layout = dict(head["layout"])
+    if layout.get("ekf") and "relative_filter" not in layout:
+        sensor = (head.get("meta") or {}).get("config", {}).get("sensor", {})
+        layout["relative_filter"] = str(sensor.get("relative_filter", "ekf")) if isinstance(sensor, dict) else "ekf"
+    return layout
+
+
 def load_checkpoint(path: Path) -> tuple[I2SLNet, ModelConfig, dict]:
     """Rebuild the network exactly; extra or missing tensors are refused."""
     head = read_header(path)
     model_cfg = ModelConfig(**head["model"])
-    layout = FeatureLayout(**head["layout"])
+    layout = FeatureLayout(**_layout_fields(head))
     net = I2SLNet(model_cfg, layout)
     try:
         tensors = load_file(str(path))

@@ -70,3 +70,22 @@ def test_the_layout_round_trips_with_its_filter_and_exports(tmp_path: Path) -> N
     facts = export_model(path, tmp_path / "controller.npz", 0.6)
     on = load_onboard_net(Path(facts["controller"]))
     assert on.raw_channels == 15 and on.relative_filter == "ekf"
+
+
+def test_a_checkpoint_without_the_filters_name_takes_it_from_its_training_config(tmp_path: Path) -> None:
+    """Models trained before the layout named the filter: the config saved beside them says which."""
+    import json
+
+    from safetensors import safe_open
+    from safetensors.torch import save_file
+
+    net, cfg = net15()
+    for sensor, want in (({"relative_filter": "gsf"}, "gsf"), ({}, "ekf")):
+        path = save_checkpoint(tmp_path / "model.safetensors", net, cfg, {"iteration": 1, "config": {"sensor": sensor}})
+        with safe_open(str(path), "pt") as f:
+            header, tensors = f.metadata(), {k: f.get_tensor(k) for k in f.keys()}  # noqa: SIM118
+        layout = json.loads(header["layout"])
+        layout.pop("relative_filter")
+        header["layout"] = json.dumps(layout)
+        save_file(tensors, str(path), metadata=header)
+        assert load_checkpoint(path)[0].layout.relative_filter == want
