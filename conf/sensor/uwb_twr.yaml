@@ -9,6 +9,8 @@ defaults:
 profile: uwb_twr
 packet_loss: 0.05              # estimate (no source gave a figure), per ranging exchange; the excerpt's 0.27 is its subsampling (docs/real.md)
 messages: true                 # velocity, yaw rate and height on the exchange; own state in every reading
+relative_ekf: true             # each follower runs a relative filter on these readings: x, y, σ of every agent (15 channels)
+relative_filter: gsf           # the Gaussian sum of Li et al.'s EKFs (sensor.relative_filter=ekf: theirs; docs/platform.md)
 uwb:
   angles: false                # range only
   range_sigma_m: 0.1573        # MILUV drone-drone fit, +- 0.010 (conf/sensor/miluv.yaml)

@@ -31,7 +31,7 @@ MODELS = (("tiny", False), ("set", False), ("tiny", True))  # (model, sensor.mes
 # targets), the chain's default network, the distilled size reading the 12 channels of a radio with messages
 SEEDED = "seeded random (torch.manual_seed(0)), normalisation fitted on the recorded windows"
 RADIO = "realistic"
-MESSAGES_RADIO = ("platform=crazyflie", "sensor=uwb_twr")  # the windows of a model with sensor.messages
+MESSAGES_RADIO = ("platform=crazyflie", "sensor=uwb_twr", "sensor.relative_ekf=false")  # 12 channels: sensor.messages
 
 
 class _Recorder(ReadingsController):

@@ -251,7 +251,7 @@ class I2SLConfig:
               f"needs the agent-indexed readings; set sensor.k_strongest=0 (now {self.sensor.k_strongest})")
         check(not self.sensor.relative_ekf or self.sensor.messages, "sensor.relative_ekf", self.sensor.relative_ekf,
               "the filter runs on the neighbours' messages and the own state: needs sensor.messages=true "
-              "(sensor=uwb_twr has them)")
+              "(sensor=uwb_twr has them), or set sensor.relative_ekf=false")
         check(self.sensor.relative_filter in RELATIVE_FILTERS, "sensor.relative_filter", self.sensor.relative_filter,
               f"must be one of {RELATIVE_FILTERS.names()}")
 

@@ -142,3 +142,25 @@ def estimate(state: RangeGsfState) -> tuple[np.ndarray, np.ndarray]:
     xy = np.where(state.started[..., None], mu, 0.0)
     sigma = np.where(state.started, np.sqrt(np.maximum(var, 0.0)), np.sqrt(2 * state.prior_var_m2))
     return xy, sigma
+
+
+# FLOPs (+ - * / and negations) of one pair and one step, counted line by line from step() and
+# estimate() as written (2x2 covariances stored as 3 numbers); per component unless named per pair.
+FLOP_TERMS: dict[str, tuple[int, int]] = {  # name: (per pair, per component)
+    "relative velocity v_j - v_i, times dt": (4, 0),
+    "predict: mean += dv dt, P_xx and P_yy += q": (0, 4),
+    "predicted range sqrt(x^2 + y^2 + dh^2) + floor (dh^2 once)": (1, 5),
+    "H = (x, y) / d": (0, 2),
+    "P H^T, S = H P H^T + R, K = P H^T / S": (0, 12),
+    "innovation, mean + K nu": (0, 5),
+    "P - K K^T S (3 entries)": (0, 9),
+    "log weight - (nu^2 / S + log S) / 2": (0, 5),
+    "normalise: minus the max, sum, divide, mix with the floor, log": (0, 6),
+    "estimate: weights again, mixture mean, spread and trace, sqrt": (2, 13),
+}
+SPECIAL_PER_COMPONENT = {"sqrt": 1, "log": 2, "exp": 2}  # plus one sqrt per pair for σ
+
+
+def flops_per_pair(components: int = COMPONENTS) -> int:
+    """FLOPs of one pair's step and estimate (:data:`FLOP_TERMS`), for ``components`` components."""
+    return sum(p + components * c for p, c in FLOP_TERMS.values())

@@ -183,8 +183,9 @@ def test_a_12_channel_model_flies_exported_and_c_under_messages_and_is_refused_w
     cfg = ModelConfig(name="set", hidden=8, activation="silu", angle_encoding="sincos")
     layout = FeatureLayout(encoding="sincos", history=5, followers=6, floor_dbm=-105.0, messages=True)
     save_checkpoint(model_path(tmp_path / "models", 1), I2SLNet(cfg, layout), cfg, {"iteration": 1})
-    assert cli("export", "iteration=1", "format=c", "platform=crazyflie", "sensor=uwb_twr").exit_code == 0
-    args = ["iteration=1", "platform=crazyflie", "sensor=uwb_twr",
+    twr = ["platform=crazyflie", "sensor=uwb_twr", "sensor.relative_ekf=false"]  # the 12 channels, no filter
+    assert cli("export", "iteration=1", "format=c", *twr).exit_code == 0
+    args = ["iteration=1", *twr,
             "experiment.max_duration_s=8", "experiment.record=false", "experiment.figures=false"]
     import pandas as pd
 

@@ -107,7 +107,8 @@ def test_the_warm_up_flies_each_velocity_then_its_reverse_and_the_filters_see_it
     ([], ["learned", "oracle", "inverted", "il4mrc"]),  # the paper radio: as asked
     (["platform=crazyflie"], ["learned", "oracle", "inverted", "il4mrc"]),  # PDoA angles, no messages
     (["platform=crazyflie", "sensor=uwb_twr"], ["learned", "oracle", "ekf", "il4mrc"]),  # range only, messages
-    (["platform=crazyflie", "sensor=uwb_twr", "sensor.messages=false"], ["learned", "oracle", "il4mrc"]),
+    (["platform=crazyflie", "sensor=uwb_twr", "sensor.messages=false", "sensor.relative_ekf=false"],
+     ["learned", "oracle", "il4mrc"]),
 ])
 def test_a_comparison_flies_the_baselines_its_radio_allows(over, flown) -> None:
     from i2sl.config.controllers import for_radio

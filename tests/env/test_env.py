@@ -58,7 +58,8 @@ def test_messages_observations_carry_12_channels() -> None:
     its reading is lost, the follower's own state is in every slot, received or not."""
     from i2sl.contracts.readings import MESSAGE, OWN, VALID
 
-    env = SwarmEnv([*SHORT, "platform=crazyflie", "sensor=uwb_twr", "sensor.packet_loss=0.3", "swarm.followers=4"])
+    env = SwarmEnv([*SHORT, "platform=crazyflie", "sensor=uwb_twr", "sensor.relative_ekf=false", "sensor.packet_loss=0.3",
+                    "swarm.followers=4"])
     obs, _ = env.reset(seed=2)
     space = env.observation_space("follower_1")
     assert space.shape == (4, 5, 12) and env.batch.channels == 12

@@ -27,7 +27,8 @@ from i2sl.sensors.wireless import invert_range_m
 from i2sl.workflow.build import world_from_config
 
 E, F, T = 2, 4, 60  # worlds, followers, steps
-TWR = ["platform=crazyflie", "sensor=uwb_twr", f"swarm.followers={F}"]
+TWR = ["platform=crazyflie", "sensor=uwb_twr", "sensor.relative_ekf=false", "sensor.relative_filter=ekf",
+       f"swarm.followers={F}"]  # Li et al.'s filter when sensor.relative_ekf=true is added
 
 
 def trajectory(dt: float) -> tuple[np.ndarray, np.ndarray]:

@@ -21,11 +21,12 @@ from i2sl.contracts.readings import (
     lost_mask,
 )
 from i2sl.data.schema import channels_of, samples_batch
+from i2sl.errors import UserError
 from i2sl.workflow.build import world_from_config
 
 
 def _world(*over: str):  # noqa: ANN202
-    cfg = load_config(["platform=crazyflie", "sensor=uwb_twr", *over])[0]
+    cfg = load_config(["platform=crazyflie", "sensor=uwb_twr", "sensor.relative_ekf=false", *over])[0]  # 12 channels
     return cfg, world_from_config(cfg)
 
 
@@ -108,3 +109,16 @@ def test_bad_radio_settings_get_one_line_and_exit_2(tmp_path, args, text) -> Non
     assert res.exit_code == 2, res.output
     assert text in res.output and len(res.output.strip().splitlines()) == 1
     assert not (tmp_path / "z").exists()
+
+
+def test_the_profile_runs_the_gaussian_sum_by_default_and_turns_it_off_in_one_override() -> None:
+    """sensor=uwb_twr: 15 channels, the relative filter's estimates from the Gaussian sum (issue 26's
+    radio as a follower uses it); sensor.relative_ekf=false gives the 12 of the radio and the messages."""
+    cfg = load_config(["platform=crazyflie", "sensor=uwb_twr"])[0]
+    assert cfg.sensor.relative_ekf and cfg.sensor.relative_filter == "gsf"
+    world = world_from_config(cfg)
+    assert _steps(world, steps=2)[0].shape[-1] == 15
+    _, plain = _world()
+    assert _steps(plain, steps=2)[0].shape[-1] == 12
+    with pytest.raises(UserError, match="or set sensor.relative_ekf=false"):
+        load_config(["platform=crazyflie", "sensor=uwb_twr", "sensor.messages=false"])

@@ -17,7 +17,7 @@ from i2sl.data import schema as S
 from i2sl.data.readings_log import log_table, read_log, write_log
 from i2sl.errors import UserError
 
-TWR = ["sensor=uwb_twr"]  # range only, with messages (conf/sensor/uwb_twr.yaml)
+TWR = ["sensor=uwb_twr", "sensor.relative_ekf=false"]  # range only, with messages, no relative filter (12 channels)
 
 
 def _cli():  # noqa: ANN202
