@@ -94,7 +94,9 @@ def test_numpy_runner_matches_torch(key, windows, tmp_path) -> None:
     net, cfg = tiny_net(key)
     on = load_onboard_net(export_net(tmp_path / "c.npz", net, cfg, vmax_ms=2.0, source={"test": True}))
     assert on.raw_channels == 15 and on.relative_filter == "gsf" and on.channels == net.layout.channels
-    assert _compare(OnboardController(on, 2.0, chunk=32), net, windows) <= TOL
+    worst = _compare(OnboardController(on, 2.0, chunk=32), net, windows)
+    print(f"numpy {key}: max abs difference {worst:.2e} m/s")
+    assert worst <= TOL
     if on.kind == "set":
         batch = OnboardController(on, 2.0).command(ReadingWindow(windows[0]))
         assert np.abs(np.array(on.decide_follower(windows[0][3, 2], 2)) - batch[3, 2]).max() <= TOL
@@ -109,7 +111,9 @@ def test_onnx_runtime_matches_torch_and_names_the_filter(key, windows, tmp_path)
     npz = export_net(tmp_path / "c.npz", net, cfg, vmax_ms=2.0, source={"test": True})
     ctrl = OnnxController(export_onnx(npz, tmp_path / "c.onnx", radio="uwb_twr"))
     assert ctrl.raw_channels == 15 and ctrl.relative_filter == "gsf"
-    assert _compare(ctrl, net, windows) <= TOL
+    worst = _compare(ctrl, net, windows)
+    print(f"onnx {key}: max abs difference {worst:.2e} m/s")
+    assert worst <= TOL
 
 
 @needs_gcc
@@ -125,7 +129,9 @@ def test_c_export_matches_torch_and_names_the_filter(key, windows, tmp_path) -> 
     assert "#define I2SL_CHANNELS 15" in text and '#define I2SL_RELATIVE_FILTER "gsf"' in text
     ctrl = CController(build_shared(source, tmp_path / "c" / "lib.so"), header)
     assert ctrl.relative_filter == "gsf"
-    assert _compare(ctrl, net, windows) <= TOL
+    worst = _compare(ctrl, net, windows)
+    print(f"c {key}: max abs difference {worst:.2e} m/s")
+    assert worst <= TOL
 
 
 def test_a_runner_refuses_12_channels_and_a_run_of_another_filter_in_one_line(windows, tmp_path) -> None:
