@@ -4,6 +4,7 @@ defaults:
   - base_config
   - sim: default
   - swarm: default
+  - trainer: default
   - sensor: paper
   - flocking: reynolds_safe
   - leader: default
@@ -11,7 +12,6 @@ defaults:
   - iteration: "1"
   - beta: exponential
   - model: set
-  - trainer: default
   - scale: small
   - recipe: default
   - platform: iris

@@ -112,15 +112,17 @@ def with_ekf_channels(readings: np.ndarray, range_m: np.ndarray, params: Relativ
 
 def ekf_channels_over(readings: np.ndarray, radio: RadioModel, params: RelativeEkfParams, dt_s: float,
                       relative_filter: str = "ekf") -> np.ndarray:
-    """A logged flight's 12-channel readings (T, F, N, 12) widened to 15, as its followers' filters had them.
+    """A logged flight's 12-channel readings (T, F, N, 12), or W flights' (T, W, F, N, 12), widened to 15
+    as their followers' filters had them.
 
     The filters start at their prior at the first step and see the steps in order, exactly as in
     flight (:func:`with_ekf_channels`); the range is the radio's inversion of each RSS.
     """
-    out = np.zeros((*readings.shape[:-1], channel_count(True, True)), dtype=np.float32)
+    batched = readings.ndim == 5
+    r_all = readings if batched else readings[:, None]
+    out = np.zeros((*r_all.shape[:-1], channel_count(True, True)), dtype=np.float32)
     state = None
-    for t in range(len(readings)):
-        r = readings[t][None]
-        wide, state = with_ekf_channels(r, invert_range_m(radio, r[..., RSS]), params, state, dt_s, relative_filter)
-        out[t] = wide[0]
-    return out
+    for t in range(len(r_all)):
+        r = r_all[t]
+        out[t], state = with_ekf_channels(r, invert_range_m(radio, r[..., RSS]), params, state, dt_s, relative_filter)
+    return out if batched else out[:, 0]

@@ -38,6 +38,7 @@ from i2sl.data.readings_log import ReadingsLog, log_table, read_log, write_log
 from i2sl.errors import UserError
 from i2sl.rollout.log import FlightLog
 from i2sl.rollout.perception import ekf_channels_over
+from i2sl.rollout.world import World
 from i2sl.workflow.artifacts import require_output_dir
 from i2sl.workflow.build import make_controller, trained_radio, world_from_config
 from i2sl.workflow.evaluation.flights import fly_flights
@@ -109,8 +110,11 @@ def reads_messages(controller: ReadingsController) -> bool:
     return bool(getattr(controller, "messages", False)) or isinstance(controller, EkfController)
 
 
-def fed_readings(readings: np.ndarray, controller: ReadingsController, where: str, source: object) -> np.ndarray:
-    """``readings`` (..., C) as ``controller`` reads them: all 12 channels, or the 4 radio channels.
+def fed_readings(readings: np.ndarray, controller: ReadingsController, where: str, source: object,
+                 world: World | None = None) -> np.ndarray:
+    """``readings`` (T, [W,] F, N, C) as ``controller`` reads them: the 4 radio channels, the 12 with
+    the messages, or those and the relative filter's 3 (a model trained on them: its followers' filters
+    run here over the steps in order, ``world``'s filter, from the 12; channels already there are kept).
 
     Raises:
         UserError: the controller reads the messages and ``source`` (a log) has only the 4 radio channels.
@@ -121,7 +125,14 @@ def fed_readings(readings: np.ndarray, controller: ReadingsController, where: st
         raise UserError(f"{source}: {where} needs the message columns {', '.join(STATE_CHANNELS)}; this log has only "
                         f"the {len(CHANNELS)} radio channels (import it with --messages, or log a flight flown under "
                         "sensor.messages=true)")
-    return readings
+    msg = readings[..., :len(CHANNELS) + len(STATE_CHANNELS)]
+    if getattr(controller, "relative_filter", None) is None:
+        return msg
+    if readings.shape[-1] == channel_count(True, True):
+        return readings
+    if world is None:
+        raise ValueError("fed_readings: a controller that reads the relative filter needs the world")
+    return ekf_channels_over(msg, world.radio, world.ekf_params, world.sim.control_dt, world.sensor.relative_filter)
 
 
 def replay_commands(cfg: I2SLConfig, log: ReadingsLog,
@@ -150,10 +161,7 @@ def replay_commands(cfg: I2SLConfig, log: ReadingsLog,
         raise UserError(f"sensor.k_strongest={k}: {where} holds at most {limit} neighbours")
     if not k:
         log.check_slots(limit, where)
-    readings = fed_readings(log.readings(cfg.sensor.sensitivity_dbm), controller, where, log.path)
-    if getattr(controller, "ekf", False):  # a model trained on the relative EKF's estimates: its filters run here
-        readings = ekf_channels_over(readings, world.radio, world.ekf_params, cfg.sim.control_dt,
-                                     world.sensor.relative_filter)
+    readings = fed_readings(log.readings(cfg.sensor.sensitivity_dbm), controller, where, log.path, world)
     buffer = world.receiver(getattr(controller, "history", 5))
     controller.reset(1)
     out = np.zeros((log.steps, log.followers, 3), dtype=np.float32)

@@ -64,7 +64,7 @@ def sim_commands(cfg: I2SLConfig, controller_name: str, readings: np.ndarray) ->
     """(T, W, F, 3) a controller's setpoints on simulated readings (T, W, F, N, C), W worlds at once."""
     world = world_from_config(cfg)
     controller = make_controller(cfg, world, controller_name)
-    readings = fed_readings(readings, controller, f"controller={controller_name}", f"sensor={cfg.sensor.profile}")
+    readings = fed_readings(readings, controller, f"controller={controller_name}", f"sensor={cfg.sensor.profile}", world)
     buffer = world.receiver(getattr(controller, "history", 5))
     controller.reset(readings.shape[1])
     return np.stack([controller.command(buffer.push(readings[k])) for k in range(len(readings))])
