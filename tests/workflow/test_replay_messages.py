@@ -153,3 +153,45 @@ def test_a_flight_with_messages_replays_through_the_ekf_exactly(tmp_path, monkey
     flying = slice(50, None)  # after the leader's 5 s head start (the flight's followers hover by rule)
     assert got.shape == want.shape and np.abs(want[flying]).max() > 0.05
     assert np.array_equal(got[flying], want[flying])
+
+
+def test_a_flight_of_a_model_reading_the_gaussian_sum_replays_exactly(tmp_path, monkeypatch) -> None:
+    """sensor=uwb_twr (15 channels, the Gaussian sum in 12..14): the readings log keeps the 12, and the
+    replay runs each follower's filter over them again, so the model gives the flight's commands."""
+    import pandas as pd
+    import torch
+
+    from i2sl.artefacts.layout import model_path
+    from i2sl.config.compose import load_config
+    from i2sl.policy.checkpoint import save_checkpoint
+    from i2sl.policy.config import ModelConfig
+    from i2sl.policy.features import FeatureLayout
+    from i2sl.policy.models import I2SLNet
+
+    monkeypatch.chdir(tmp_path)
+    fly = ["controller=learned", "iteration=1", "platform=crazyflie", "sensor=uwb_twr", "swarm.followers=3"]
+    floor = load_config(fly)[0].sensor.sensitivity_dbm
+    torch.manual_seed(0)
+    cfg = ModelConfig(name="set", hidden=8, activation="tanh", angle_encoding="sincos", pooling="mean")
+    layout = FeatureLayout(encoding="sincos", history=5, followers=3, floor_dbm=floor, messages=True, ekf=True,
+                           relative_filter="gsf")
+    save_checkpoint(model_path(Path("models"), 1), I2SLNet(cfg, layout), cfg, {"iteration": 1})
+    cli = _cli()
+    res = cli("zigzag", *fly, "experiment.max_duration_s=10", "experiment.record=false", "experiment.figures=false",
+              "out=fly")
+    assert res.exit_code == 0, res.output
+    res = cli("readings", "fly", "--out", "log.parquet")
+    assert res.exit_code == 0, res.output
+    res = cli("replay", "log.parquet", *fly, "out=rep")
+    assert res.exit_code == 0, res.output
+    assert json.loads(Path("rep/summary.json").read_text())["channels"] == 15
+    df = pd.read_parquet("fly/flight.parquet")
+    df = df[df.agent > 0].sort_values(["step", "agent"])
+    want = df[[S.CMD_VX, S.CMD_VY, S.CMD_VZ]].to_numpy().reshape(-1, 3, 3)
+    got = pd.read_parquet("rep/setpoints.parquet")[[S.CMD_VX, S.CMD_VY, S.CMD_VZ]].to_numpy().reshape(-1, 3, 3)
+    flying = slice(50, None)
+    assert got.shape == want.shape and np.abs(want[flying]).max() > 0.01
+    np.testing.assert_allclose(got[flying], want[flying], atol=1e-5)
+    res = cli("replay", "log.parquet", *fly, "sensor.relative_filter=ekf", "out=rep-ekf")
+    assert res.exit_code == 2 and "sensor.relative_filter=gsf" in res.output, res.output
+    assert not Path("rep-ekf").exists()
