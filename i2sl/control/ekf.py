@@ -79,9 +79,9 @@ class EkfController(ReadingsController):
         """Feed the newest reading of ``window`` to the filters (called every step, head start included)."""
         r = window.readings
         if r.shape[-1] < channel_count(True):
-            raise UserError(refuse_channels("controller=ekf", True))
+            raise UserError(refuse_channels(f"controller={self.name}", True))
         if window.ids is not None:
-            raise UserError("controller=ekf keeps one filter per agent: fly it with sensor.k_strongest=0")
+            raise UserError(f"controller={self.name} keeps one filter per agent: fly it with sensor.k_strongest=0")
         newest = np.asarray(r[:, :, -1, :, :channel_count(True)], dtype=np.float64)  # (E, F, N, 12)
         if self.state is None:
             self.state = self.filter.init(self.params, newest.shape[0], newest.shape[2])
