@@ -34,6 +34,11 @@ RADIO = "realistic"
 MESSAGES_RADIO = ("platform=crazyflie", "sensor=uwb_twr", "sensor.relative_ekf=false")  # 12 channels: sensor.messages
 
 
+def filter_radio(relative_filter: str) -> tuple[str, ...]:
+    """The overrides of windows with that relative filter's channels (15: ``sensor=uwb_twr``'s own)."""
+    return "platform=crazyflie", "sensor=uwb_twr", "sensor.relative_ekf=true", f"sensor.relative_filter={relative_filter}"
+
+
 class _Recorder(ReadingsController):
     """Flies the sensor baseline and keeps every follower window it was given, in slot layout."""
 
@@ -48,12 +53,14 @@ class _Recorder(ReadingsController):
         return self.inner.command(window)
 
 
-def record_windows(count: int, *, followers: int = 6, seed: int = 0, messages: bool = False) -> np.ndarray:
+def record_windows(count: int, *, followers: int = 6, seed: int = 0, messages: bool = False,
+                   relative_filter: str | None = None) -> np.ndarray:
     """(count, followers, H, C) follower windows (slot 0 the leader) of two short zigzag flights.
 
     The sensor baseline (:class:`InvertedController`) flies two 25 s zigzags under the realistic
     radio (take-off, lost readings and all), or with ``messages`` under :data:`MESSAGES_RADIO`
-    (C = 12: each neighbour's message and the follower's own state); ``count`` windows evenly
+    (C = 12: each neighbour's message and the follower's own state), or with ``relative_filter`` under
+    ``sensor=uwb_twr`` with that filter in channels 12..14 (C = 15); ``count`` windows evenly
     spaced over every follower window of the recording are kept. Deterministic for a given seed.
     """
     from i2sl.config.compose import load_config
@@ -62,7 +69,8 @@ def record_windows(count: int, *, followers: int = 6, seed: int = 0, messages: b
     from i2sl.workflow.build import world_from_config
     from i2sl.workflow.seeding import derive_rng
 
-    radio = list(MESSAGES_RADIO) if messages else [f"sensor={RADIO}"]
+    radio = (list(filter_radio(relative_filter)) if relative_filter else list(MESSAGES_RADIO) if messages
+             else [f"sensor={RADIO}"])
     cfg = load_config(["experiment.flights=2", "experiment.max_duration_s=25", *radio,
                        f"swarm.followers={followers}", "experiment.record=false", "experiment.figures=false"])[0]
     world = world_from_config(cfg)
@@ -73,9 +81,9 @@ def record_windows(count: int, *, followers: int = 6, seed: int = 0, messages: b
     return np.ascontiguousarray(every[pick], dtype=np.float32)
 
 
-def seeded_controller(model: str, slots: np.ndarray, path: str | Path) -> Path:
+def seeded_controller(model: str, slots: np.ndarray, path: str | Path, relative_filter: str = "gsf") -> Path:
     """A controller file of ``conf/model/<model>.yaml`` with seeded random weights, normalised on ``slots``
-    (B, S, H, C): a model with the messages when C is 12."""
+    (B, S, H, C): a model with the messages when C is 12, and with ``relative_filter``'s channels when 15."""
     import torch
 
     from i2sl.artefacts.export_npz import export_net
@@ -87,7 +95,8 @@ def seeded_controller(model: str, slots: np.ndarray, path: str | Path) -> Path:
     cfg = load_config([f"model={model}", f"sensor={RADIO}"])[0]
     torch.manual_seed(0)
     layout = FeatureLayout(encoding=cfg.model.angle_encoding, history=cfg.model.history, followers=slots.shape[1],
-                           floor_dbm=cfg.sensor.sensitivity_dbm, messages=slots.shape[-1] == channel_count(True))
+                           floor_dbm=cfg.sensor.sensitivity_dbm, messages=slots.shape[-1] >= channel_count(True),
+                           ekf=slots.shape[-1] == channel_count(True, True), relative_filter=relative_filter)
     net = I2SLNet(cfg.model, layout)
     newest = torch.from_numpy(slots[:, :, -1])  # (B, S, C) the newest readings
     fit_normalisation(net, newest[:, 0], newest[:, 1:])
@@ -107,20 +116,21 @@ def mcu_rows(*, controller: str | Path | None = None, windows: int = 300, timeou
         from i2sl.artefacts.onboard import load_onboard_net
 
         net = load_onboard_net(controller)
-        jobs = [(Path(controller).name, None, net.messages, net.followers)]  # (row name, seeded model, messages, F)
-    else:
-        jobs = [(f"{m}+messages" if msg else m, m, msg, 6) for m, msg in MODELS]
-    recorded = {(msg, f): record_windows(windows, followers=f, messages=msg) for _, _, msg, f in jobs}
+        jobs = [(Path(controller).name, None, net.messages, net.followers, net.relative_filter)]
+    else:  # (row name, seeded model, messages, F, relative filter)
+        jobs = [(f"{m}+messages" if msg else m, m, msg, 6, None) for m, msg in MODELS]
+    recorded = {(msg, f, rf): record_windows(windows, followers=f, messages=msg, relative_filter=rf)
+                for _, _, msg, f, rf in jobs}
     rows = []
     with tempfile.TemporaryDirectory(prefix="i2sl-mcu-") as tmp:
-        for name, model, msg, f in jobs:
-            slots = recorded[(msg, f)]
+        for name, model, msg, f, rf in jobs:
+            slots = recorded[(msg, f, rf)]
             work = Path(tmp) / name
             if model is None:
                 path, weights = Path(controller), f"from the controller file {controller}"
             else:
                 path, weights = seeded_controller(model, slots, Path(tmp) / f"{name}.npz"), SEEDED
-            radio = " ".join(MESSAGES_RADIO) if msg else RADIO
+            radio = " ".join(filter_radio(rf)) if rf else " ".join(MESSAGES_RADIO) if msg else RADIO
             row = mcu.measure(path, slots, work, radio=radio, timeout_s=timeout_s)
             short = (str(work) + "/", str(mcu.source_dir()) + "/")  # the commands as run from their directories
             row["build_commands"] = [_strip(c, short) for c in row["build_commands"]]

@@ -105,6 +105,19 @@ def test_a_12_channel_controller_on_qemu_matches_the_host_build_and_numpy(slots1
         mcu.measure(npz, np.ascontiguousarray(slots12[:2, ..., :4]), tmp_path / "m4", radio="uwb_twr")
 
 
+def test_a_15_channel_controller_on_qemu_matches_the_host_build_and_numpy(tmp_path) -> None:
+    """sensor=uwb_twr's own windows (the Gaussian sum in channels 12..14): the network reading them on the MCU."""
+    from i2sl.artefacts.onboard import load_onboard_net
+
+    w = record_windows(20, relative_filter="gsf")
+    assert w.shape == (20, 6, 5, 15) and np.isfinite(w).all() and w[..., 14].min() > 0  # σ of every pair
+    npz = seeded_controller("tiny", w, tmp_path / "tiny15.npz")
+    assert load_onboard_net(npz).relative_filter == "gsf"
+    row = mcu.measure(npz, w, tmp_path / "m", radio="uwb_twr")
+    assert row["windows"] == 20 and row["channels"] == 15
+    assert row["max_abs_diff_vs_host_c"] <= 1e-5 and row["max_abs_diff_vs_numpy"] <= 1e-5
+
+
 def test_the_relative_ekf_on_qemu_matches_its_host_build_and_the_numpy_filter(tmp_path) -> None:
     """Li et al.'s EKF (its C port, 6 pairs) on a synthetic flight with losses and outliers, 2 observers x 4 s."""
     from i2sl.artefacts import mcu_ekf
