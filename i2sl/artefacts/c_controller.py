@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 
 from i2sl.artefacts.layout import C_HEADER, C_LIBRARY
-from i2sl.artefacts.runner import ExportedRunner, check_channels
-from i2sl.contracts.readings import WIDTHS, ReadingWindow, channel_count
+from i2sl.artefacts.runner import ExportedRunner, check_channels, recorded_channels
+from i2sl.contracts.readings import ReadingWindow
 from i2sl.errors import UserError
 
 
@@ -60,11 +60,9 @@ class CController(ExportedRunner):
             self.raw_channels = int(d["I2SL_CHANNELS"])  # 4, 12 with the messages, 15 with the relative filter
         except KeyError as exc:
             raise UserError(f"{header}: no {exc} (export it again: `i2sl export format=c`)") from None
-        if self.raw_channels not in WIDTHS:
-            raise UserError(f"{header}: I2SL_CHANNELS {self.raw_channels}, not one of {WIDTHS} (export it again)")
-        self.messages = self.raw_channels > channel_count(False)
-        ekf = self.raw_channels == channel_count(True, True)
-        self.relative_filter = d.get("I2SL_RELATIVE_FILTER", '"ekf"').strip('"') if ekf else None
+        recorded = d.get("I2SL_RELATIVE_FILTER")
+        self.messages, self.relative_filter = recorded_channels(self.raw_channels, f"{header}: I2SL_CHANNELS",
+                                                                recorded.strip('"') if recorded else None)
         self.source = str(header)
         self.kind = "paper" if "I2SL_KIND_PAPER" in d else "set"
         self.baked_vmax_ms = self.vmax_ms  # the bound is in the code

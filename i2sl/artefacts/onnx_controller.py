@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from i2sl.artefacts.export_onnx import FORMAT
-from i2sl.artefacts.runner import ExportedRunner, check_channels
-from i2sl.contracts.readings import WIDTHS, ReadingWindow, channel_count, channel_names
+from i2sl.artefacts.runner import ExportedRunner, check_channels, recorded_channels
+from i2sl.contracts.readings import ReadingWindow, channel_names
 from i2sl.errors import UserError
 
 
@@ -45,11 +45,7 @@ class OnnxController(ExportedRunner):
         self.vmax_ms = float(self.meta["vmax_ms"])
         self.baked_vmax_ms = self.vmax_ms  # the bound is in the graph
         self.raw_channels = len(self.meta.get("channels", ",".join(channel_names(False))).split(","))  # 4, 12 or 15
-        if self.raw_channels not in WIDTHS:
-            raise UserError(f"{path}: records {self.raw_channels} reading channels, not one of {WIDTHS} (export it again)")
-        self.messages = self.raw_channels > channel_count(False)
-        ekf = self.raw_channels == channel_count(True, True)
-        self.relative_filter = str(self.meta.get("relative_filter", "ekf")) if ekf else None
+        self.messages, self.relative_filter = recorded_channels(self.raw_channels, path, self.meta.get("relative_filter"))
         self.source = str(path)
 
     @classmethod

@@ -18,7 +18,7 @@ import numpy as np
 
 from i2sl.artefacts.fit import refuse_unfit
 from i2sl.contracts.controllers import ReadingsController
-from i2sl.contracts.readings import ReadingWindow, channel_count, refuse_channels
+from i2sl.contracts.readings import WIDTHS, ReadingWindow, channel_count, refuse_channels
 from i2sl.errors import UserError
 
 
@@ -26,6 +26,19 @@ def check_channels(readings: np.ndarray, channels: int, source: str, messages: b
     """Refuse raw readings (..., C) whose channel count C is not the model's ``channels`` (one line)."""
     if readings.shape[-1] != channels:
         raise UserError(refuse_channels(source, messages, ekf, readings.shape[-1]))
+
+
+def recorded_channels(channels: int, source: object, recorded_filter: str | None) -> tuple[bool, str | None]:
+    """(messages, relative filter or None) of an artefact that records ``channels`` per reading and,
+    with 15, the filter behind channels 12..14 (``recorded_filter``; absent before it was recorded: ekf).
+
+    Raises:
+        UserError: a channel count no reading has.
+    """
+    if channels not in WIDTHS:
+        raise UserError(f"{source}: records {channels} reading channels, not one of {WIDTHS} (export it again)")
+    ekf = channels == channel_count(True, True)
+    return channels > channel_count(False), (recorded_filter or "ekf") if ekf else None
 
 
 class ExportedRunner(ReadingsController):

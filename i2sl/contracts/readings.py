@@ -19,10 +19,10 @@ every reading holds 8 more channels, :data:`STATE_CHANNELS`, so C = 12:
 
 With ``sensor.relative_ekf`` (it needs the messages) 3 more, :data:`EKF_CHANNELS`, so C = 15:
 
-- 12 .. 14, follower i's **relative EKF** on agent j (Li et al.'s filter,
-  :mod:`i2sl.estimation.relative_ekf`, run by the follower on channels 0..11 of its readings so
-  far): the estimated x, y of j relative to i [m], world frame (yaw fixed), and the estimate's
-  horizontal σ [m] (sqrt of P_xx + P_yy). A function of the readings, not a measurement: kept
+- 12 .. 14, follower i's **relative filter** on agent j (``sensor.relative_filter``: Li et al.'s
+  EKF, :mod:`i2sl.estimation.relative_ekf`, or the Gaussian sum of those, :mod:`i2sl.estimation.range_gsf`;
+  run by the follower on channels 0..11 of its readings so far): the estimated x, y of j relative
+  to i [m], world frame (yaw fixed), and the estimate's horizontal σ [m] (sqrt of its covariance's trace). A function of the readings, not a measurement: kept
   when the reading is lost (the filter predicts), at the prior (0, 0, its σ) before any exchange.
 
 Velocities are in the drone's own yaw frame; yaw is fixed in i2sl, so that is the world frame.

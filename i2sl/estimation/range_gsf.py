@@ -122,11 +122,12 @@ def step(params: RelativeEkfParams, state: RangeGsfState, inputs: EkfInputs, dt_
     mean = np.where(fuse[..., None], mean_u, mean)
     cov = np.where(fuse[..., None], cov_u, cov)
     log_w = np.where(fuse, np.log(w), state.log_w)
-    new = rec & ~state.started  # placed on this first range
-    m0, c0 = _placed(params, d, dh, k)
-    mean = np.where(new[..., None, None], m0, mean)
-    cov = np.where(new[..., None, None], c0, cov)
-    log_w = np.where(new[..., None], 0.0, log_w)
+    new = rec & ~state.started  # placed on this first range (after the first exchanges, none: skipped)
+    if new.any():
+        m0, c0 = _placed(params, d, dh, k)
+        mean = np.where(new[..., None, None], m0, mean)
+        cov = np.where(new[..., None, None], c0, cov)
+        log_w = np.where(new[..., None], 0.0, log_w)
     return replace(state, mean=mean, cov=cov, log_w=log_w, started=heard, msg_vel_mps=msg_vel, msg_height_m=msg_h,
                    height_diff_m=dh, range_hist_m=hist, range_count=count)
 

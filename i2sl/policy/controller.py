@@ -27,8 +27,7 @@ class LearnedController(ReadingsController):
         self.followers = net.layout.followers  # the swarm size it was trained for
         self.floor_dbm = net.layout.floor_dbm  # the sensor sensitivity it was trained with [dBm]
         self.messages = net.layout.messages  # it reads the message and own-state channels
-        self.ekf = net.layout.ekf  # and the relative EKF's (sensor.relative_ekf)
-        self.relative_filter = net.layout.relative_filter if self.ekf else None  # whose estimates those are
+        self.relative_filter = net.layout.channel_filter  # and that relative filter's channels (None: none)
         self.path = path  # where it was loaded from (named in a refusal)
 
     @torch.inference_mode()

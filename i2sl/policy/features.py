@@ -61,6 +61,11 @@ class FeatureLayout:
                 + (len(EKF_CHANNELS) if self.ekf else 0))
 
     @property
+    def channel_filter(self) -> str | None:
+        """The relative filter behind channels 12..14 that the model reads, None when it reads none."""
+        return self.relative_filter if self.ekf else None
+
+    @property
     def raw_channels(self) -> int:
         """Raw channels per reading (4, 12 with messages, 15 with the relative EKF)."""
         return channel_count(self.messages, self.ekf)

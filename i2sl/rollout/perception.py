@@ -1,6 +1,6 @@
 """What a follower perceives at one control step: its radio's readings, plus (``sensor.messages``)
 each neighbour's message on the ranging exchange and its own onboard state estimate, plus
-(``sensor.relative_ekf``) its relative EKF's estimate of each agent.
+(``sensor.relative_ekf``) its relative filter's estimate of each agent.
 
 The radio (:mod:`i2sl.sensors`) measures the links; the onboard estimator
 (:mod:`i2sl.estimation.own_state`: Flow deck v2 and Kalman figures) gives every drone its own
@@ -11,9 +11,10 @@ velocity, yaw rate and height. This room joins the two, as the drone does:
   0 where the reading is lost;
 - follower i's own estimate sits in channels 8..11 of each of its readings, received or not.
 
-- with ``sensor.relative_ekf``, follower i runs Li et al.'s relative EKF on each agent
-  (:mod:`i2sl.estimation.relative_ekf`, the filter of ``controller=ekf``) on exactly these
-  channels, and channels 12..14 hold its estimate after this step: a recurrent state the window
+- with ``sensor.relative_ekf``, follower i runs the relative filter ``sensor.relative_filter`` on
+  each agent (:mod:`i2sl.estimation.filters`: Li et al.'s EKF, the filter of ``controller=ekf``, or
+  the Gaussian sum of ``controller=gsf``) on exactly these channels, and channels 12..14 hold its
+  estimate after this step: a recurrent state the window
   of H readings does not have (a single range carries no bearing; the filter accumulates it
   from the relative motion).
 

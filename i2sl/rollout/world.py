@@ -134,8 +134,8 @@ class World:
         clocks, CSI hardware) need every follower's link to every agent. With ``sensor.messages``
         the readings gain the message and own-state channels (:mod:`i2sl.rollout.perception`),
         drawn after the radio's, from the true velocities ``vel`` (E, N, 3) [m/s]; with
-        ``sensor.relative_ekf`` also each follower's relative-EKF channels (no draw: a function of
-        the readings so far).
+        ``sensor.relative_ekf`` also each follower's relative-filter channels (``sensor.relative_filter``;
+        no draw: a function of the readings so far).
         """
         radio_state = state.radio if state is not None else None
         if not stateful(self.sensor):

@@ -28,6 +28,7 @@ from i2sl.artefacts.layout import (
     model_path,
     small_model_path,
 )
+from i2sl.config.controllers import flown_filter
 from i2sl.config.schema import I2SLConfig
 from i2sl.errors import UserError
 from i2sl.workflow.collection.lineage import AGGREGATED, require_version
@@ -92,10 +93,9 @@ def run_distill(cfg: I2SLConfig, config: dict, on_round: Callable[[int], None] |
     if not teacher_file.is_file():
         raise UserError(f"no model for iteration {it}: {teacher_file} is missing (run `i2sl train iteration={it}`)")
     teacher, teacher_cfg, _ = load_checkpoint(teacher_file)
-    trained_filter = teacher.layout.relative_filter if teacher.layout.ekf else None
-    flown = cfg.sensor.relative_filter if cfg.sensor.relative_ekf else None
-    if trained_filter != flown:  # the student flies this run's readings: their channels 12..14 must be the teacher's
-        raise UserError(refuse_filter(teacher_file, trained_filter, flown))
+    flown = flown_filter(cfg)
+    if teacher.layout.channel_filter != flown:  # the student flies this run's readings: channels 12..14 as the teacher's
+        raise UserError(refuse_filter(teacher_file, teacher.layout.channel_filter, flown))
     if teacher.layout.floor_dbm != cfg.sensor.sensitivity_dbm:
         raise UserError(f"{teacher_file}: trained with sensor sensitivity {teacher.layout.floor_dbm} dBm, "
                         f"this run's sensor.sensitivity_dbm is {cfg.sensor.sensitivity_dbm}")
