@@ -11,7 +11,7 @@ import sys
 import numpy as np
 
 from i2sl.config.compose import load_config
-from i2sl.rollout.flight import controller_policy, run_flights
+from i2sl.rollout.flight import controller_policy, release_step, run_flights
 from i2sl.sim.spawn import spawn
 from i2sl.workflow.build import make_controller, world_from_config
 
@@ -25,7 +25,7 @@ def fly(overrides: list[str]) -> dict:
     rng = np.random.default_rng(SEED)
     start = spawn(WORLDS, cfg.swarm, cfg.sim.takeoff_altitude_m, rng)[0]
     lead = cfg.leader.scaled()
-    release = int(round((lead.warmup_s + lead.head_start_s) / cfg.sim.control_dt))
+    release = release_step(lead, cfg.sim.control_dt)
     rows: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []
 
     def on_step(rec) -> None:  # noqa: ANN001

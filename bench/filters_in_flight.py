@@ -15,6 +15,7 @@ import numpy as np
 from i2sl.config.compose import load_config
 from i2sl.contracts.readings import RSS, channel_count
 from i2sl.estimation.filters import RELATIVE_FILTERS
+from i2sl.rollout.flight import release_step
 from i2sl.rollout.perception import with_ekf_channels
 from i2sl.sensors.wireless import invert_range_m
 from i2sl.workflow.build import world_from_config
@@ -33,7 +34,7 @@ def errors(world, log, name: str) -> list[str]:  # noqa: ANN001
     other[np.arange(f_n), np.arange(1, n_n)] = False
     state, out = None, []
     dt = world.sim.control_dt
-    release = int(round((world.leader.warmup_s + world.leader.head_start_s) / dt))
+    release = release_step(world.leader, dt)
     want = {release + int(round(s / dt)): s for s in TIMES_S}
     got: dict[float, str] = {}
     for k in range(t_n):

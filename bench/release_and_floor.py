@@ -21,6 +21,7 @@ import sys
 import numpy as np
 
 from i2sl.config.compose import load_config
+from i2sl.rollout.flight import release_step
 from i2sl.workflow.evaluation.evaluate import fly_cell
 
 CELLS = [(e, s) for e in ("zigzag", "square", "staircase") for s in ("line", "random")]
@@ -42,7 +43,7 @@ def main() -> None:
     cfg = load_config(["platform=crazyflie", "sensor=uwb_twr", "evaluate.record=none", "evaluate.figures=false",
                        *extra])[0]
     dt = cfg.sim.control_dt
-    release = int(round((cfg.leader.warmup_s + cfg.leader.head_start_s) / dt))
+    release = release_step(cfg.leader, dt)
     second = int(round(1.0 / dt))
     print(f"Command: `{' '.join(['python bench/release_and_floor.py', *sys.argv[1:]])}`")
     hits, floor = [], []

@@ -11,6 +11,7 @@ from i2sl.contracts.controllers import ReadingsController, TruthController, Trut
 from i2sl.contracts.readings import ReadingWindow, lose
 from i2sl.errors import UserError
 from i2sl.flocking.relative import FlockingCommand
+from i2sl.rollout.config import LeaderConfig
 from i2sl.rollout.dagger import EXPERT, HOLD, LEARNER
 from i2sl.rollout.faults import Fault
 from i2sl.rollout.pilot import make_pilot, pilot_command
@@ -62,6 +63,12 @@ def silence(readings: np.ndarray, failed: np.ndarray, floor_dbm: float) -> np.nd
     """
     gone = np.concatenate([np.zeros((failed.shape[0], 1), dtype=bool), failed], axis=1)  # (E, N) transmitters
     return lose(readings, np.broadcast_to(gone[:, None, :], readings.shape[:3]), floor_dbm)
+
+
+def release_step(leader: LeaderConfig, dt: float) -> int:
+    """The control step at which the followers are released: after Li et al.'s warm-up
+    (``leader.warmup_s``, 0: none) and the leader's head start (``leader.head_start_s``)."""
+    return int(round(leader.warmup_s / dt)) + int(round(leader.head_start_s / dt))
 
 
 def warmup_velocity(prev: np.ndarray | None, k: int, period_s: float, dt: float, speed_ms: float, worlds: int,
@@ -198,7 +205,7 @@ def flight_steps(world: World, start: np.ndarray, rng: np.random.Generator, *, h
     buffer = world.receiver(history)  # every reading, or the leader and the k strongest (sensor.k_strongest)
     dt = world.sim.control_dt
     warm_k = int(round(world.leader.warmup_s / dt))  # Li et al.'s excitation first (0: none)
-    release_k = warm_k + int(round(world.leader.head_start_s / dt))
+    release_k = release_step(world.leader, dt)
     max_k = int(round(max_duration_s / dt)) + warm_k
     excite = None  # (E, N, 3) the warm-up velocity of this period
     alive = np.ones(e, dtype=bool)
