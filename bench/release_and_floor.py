@@ -6,10 +6,11 @@ evaluation's own generator, so the flights of `i2sl evaluate` with the same seed
 with `controller=learned` (iteration 5 unless `iteration=` is given) and the oracle under
 `platform=crazyflie sensor=uwb_twr` plus the overrides, and prints two markdown tables:
 
-1. Per learned flight with a collision: the cell, the flight, the time of the collision after the
-   followers' release, the pair, and how fast each of the two closed on the other in the first
-   second after the release (its command along the unit vector to the other, mean over that
-   second [m/s]; > 0: towards), next to the oracle's on the same flight (same spawn and noise).
+1. Per learned flight with a collision (the leader counted): the cell, the flight, the time of
+   its first collision after the followers' release, the pair (the one deepest in the collision
+   shape then), and how fast each of the two closed on the other in the first second after the
+   release (its command along the unit vector to the other, mean over that second [m/s]; > 0:
+   towards), next to the oracle's on the same flight (same spawn and noise).
 2. Per cell and controller, how low the followers fly: the flights in which a follower comes
    below 0.2 m and below 0.05 m (the world's floor is z = 0: it stops a descent and is not a
    collision), and the median over flights of the lowest follower altitude.
@@ -45,18 +46,19 @@ def main() -> None:
     dt = cfg.sim.control_dt
     release = release_step(cfg.leader, dt)
     second = int(round(1.0 / dt))
+    ell = cfg.sim.ellipsoid
+    scale = 1.0 if ell is None else 1.0 / np.array([ell[0], ell[0], ell[1]])  # scaled distance < 1: a collision
     print(f"Command: `{' '.join(['python bench/release_and_floor.py', *sys.argv[1:]])}`")
     hits, floor = [], []
     for exp, spawn in CELLS:
         logs = {name: fly_cell(cfg, exp, spawn, name)[1] for name in ("learned", "oracle")}
         learned, oracle = logs["learned"], logs["oracle"]
-        for e in range(learned.flights):
-            if learned.end_reason[e] != "collision":
-                continue
-            last = int(np.flatnonzero(learned.alive[:, e])[-1])
-            d = np.linalg.norm(learned.pos[last, e][:, None] - learned.pos[last, e][None], axis=-1)
+        hit = (learned.metrics["colliding_pairs"] > 0) & learned.alive  # (T, E) the leader counted
+        for e in np.flatnonzero(hit.any(axis=0)):
+            last = int(np.argmax(hit[:, e]))  # the first step with a collision
+            d = np.linalg.norm((learned.pos[last, e][:, None] - learned.pos[last, e][None]) * scale, axis=-1)
             np.fill_diagonal(d, np.inf)
-            a, b = sorted(np.unravel_index(np.argmin(d), d.shape))
+            a, b = sorted(np.unravel_index(np.argmin(d), d.shape))  # the pair deepest in the collision shape
             la, lb = closing(learned, e, a, b, release, release + second)
             oa, ob = closing(oracle, e, a, b, release, release + second)
             hits.append(f"| {exp} | {spawn} | {e} | {(last - release) * dt:.1f} | {a}-{b} | "
