@@ -47,3 +47,31 @@ def test_flight_metrics_count_onsets_and_respect_alive():
     assert fm["collisions"][0] == 1 + 2  # onset at k=1 (+1) and k=4 (+2); k=5 is not flown
     assert fm["follower_collisions"][0] == 2  # onsets at k=1 and k=4
     assert abs(fm["duration_s"][0] - 0.5) < 1e-12
+
+
+def test_floor_contacts_count_followers_at_the_floor_not_the_leader():
+    pos = np.array([[[0.0, 0, 0.0], [1, 0, 0.01], [2, 0, 0.5], [3, 0, 0.0]]])  # leader and f3 on the floor
+    m = step_metrics(pos, np.zeros_like(pos), 0.5, 30.0)
+    assert m["floor_contacts"][0] == 1 and m["z_min"][0] == 0.0  # the default: where the floor stops it
+    m = step_metrics(pos, np.zeros_like(pos), 0.5, 30.0, floor_contact_m=0.0145)
+    assert m["floor_contacts"][0] == 2  # f1's centre at 1 cm, within half a Crazyflie's height
+    low = np.array([[[0.0, 0, 1.0], [1, 0, 0.3], [2, 0, 0.0], [3, 0, 1.0]]])
+    high = low.copy()
+    high[0, 2, 2] = 0.4
+    step = {k: np.stack([v1, v2, v3]) for k, v1, v2, v3 in
+            [(k, *(step_metrics(p, np.zeros_like(p), 0.5, 30.0)[k] for p in (low, high, low)))
+             for k in step_metrics(low, np.zeros_like(low), 0.5, 30.0)]}
+    fm = flight_metrics(step, np.ones((3, 1), dtype=bool), 0.1)
+    assert fm["floor_contacts"][0] == 2 and fm["min_altitude_m"][0] == 0.0  # two touch-downs
+
+
+def test_a_floor_contact_is_a_bad_flight_and_misses_the_bar():
+    import pandas as pd
+
+    from i2sl.workflow.evaluation.worst import is_bad, meets_bar
+    df = pd.DataFrame({"collisions": [0, 0], "separations": [0, 0], "floor_contacts": [0, 3]})
+    assert is_bad(df).tolist() == [False, True]
+    assert is_bad(df.drop(columns="floor_contacts")).tolist() == [False, False]  # a file from before
+    s = pd.DataFrame({"collision_flights": [0, 0], "separation_flights": [0, 0], "floor_flights": [0, 1],
+                      "d_min_vs_oracle": [0.0, 0.0], "d_max_vs_oracle": [0.0, 0.0]})
+    assert meets_bar(s).tolist() == [True, False]

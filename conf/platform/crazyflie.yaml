@@ -16,6 +16,7 @@ sim:
   ellipsoid_xy_m: 0.12               # robot-robot ellipsoid (0.12, 0.12, 0.30) m: Hönig et al. T-RO 2018 code (whoenig/smoothener)
   ellipsoid_z_m: 0.30
   separation_distance_m: 9.0         # the IRIS's 30 m scaled
+  floor_contact_m: 0.0145            # a floor contact: the centre within half the Crazyflie's 29 mm height (Bitcraze CF 2.1 datasheet)
   downwash:
     enabled: true                    # the push below another, fitted to the Neural-Swarm logs (i2sl/sim/downwash.py)
   vehicle:                           # the reduced model fitted to RotorPy's Crazyflie by `i2sl fidelity platform=crazyflie`

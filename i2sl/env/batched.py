@@ -171,7 +171,8 @@ class BatchedSwarmEnv:
         self.window = self._buffer.push(readings, w.link_ids(st.pos) if w.sensor.k_strongest else None)
         self._pilot, self._lead_cmd = pilot_command(self._pilot, st.pos[:, 0, :])
         m = step_metrics(st.pos, st.vel, w.sim.collision_distance_m, w.sim.separation_distance_m,
-                         neighbours=w.neighbours(st.pos), ellipsoid=w.sim.ellipsoid)
+                         neighbours=w.neighbours(st.pos), ellipsoid=w.sim.ellipsoid,
+                         floor_contact_m=w.sim.floor_contact_m)
         self.metrics = m
         exp = self.cfg.experiment
         self.steps += self.alive

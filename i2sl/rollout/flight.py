@@ -245,7 +245,7 @@ def flight_steps(world: World, start: np.ndarray, rng: np.random.Generator, *, h
         m = step_metrics(state.pos, state.vel, world.sim.collision_distance_m, world.sim.separation_distance_m,
                          neighbours=world.neighbours(state.pos),
                          excluded=failed if failed is not None and failed.any() else None,
-                         ellipsoid=world.sim.ellipsoid)
+                         ellipsoid=world.sim.ellipsoid, floor_contact_m=world.sim.floor_contact_m)
         if on_step is not None:
             on_step(StepRecord(k=k, t=k * dt, pos=state.pos, vel=state.vel, cmd=cmd,
                                readings=readings, executed_by=who, alive=alive.copy(), metrics=m,

@@ -120,6 +120,9 @@ class SimConfig:
     ellipsoid_xy_m: float = 0.12  # horizontal radius of the collision ellipsoid [m] (platform=crazyflie)
     ellipsoid_z_m: float = 0.30  # vertical radius of the collision ellipsoid [m] (platform=crazyflie)
     separation_distance_m: float = 30.0  # a follower pair farther than this is separated [m] (paper §2.1)
+    # a follower whose centre comes this close to the floor (z = 0) touches it [m] (0: where the floor
+    # stops a descent); a floor contact is a bad flight like a collision (platform=crazyflie: half its height)
+    floor_contact_m: float = 0.0
     # a follower within collision_distance_m of the leader ends a flight or episode like any collision;
     # False: only follower pairs end it (the paper's rule; both are still counted in the metrics)
     stop_at_leader_contact: bool = True
@@ -145,6 +148,7 @@ class SimConfig:
         check(self.takeoff_altitude_m > 0, "sim.takeoff_altitude_m", self.takeoff_altitude_m, "must be > 0")
         check(self.takeoff_speed_ms > 0, "sim.takeoff_speed_ms", self.takeoff_speed_ms, "must be > 0")
         check(self.takeoff_timeout_s > 0, "sim.takeoff_timeout_s", self.takeoff_timeout_s, "must be > 0")
+        check(self.floor_contact_m >= 0, "sim.floor_contact_m", self.floor_contact_m, "must be >= 0")
         check(self.collision_distance_m > 0, "sim.collision_distance_m", self.collision_distance_m, "must be > 0")
         check(self.collision_shape in COLLISION_SHAPES, "sim.collision_shape", self.collision_shape,
               f"must be one of {COLLISION_SHAPES}")

@@ -17,6 +17,9 @@ Per step (arrays (E,)):
   excluded follower (a failed one, see :func:`step_metrics`); 0 without one;
 - ``excluded_dist_min``: distance from that follower to the nearest other agent, the leader
   included [m]; NaN without one (a gap in a plot);
+- ``z_min``: the lowest follower's altitude above the floor (z = 0) [m];
+- ``floor_contacts``: followers within ``floor_contact_m`` of the floor (0: the floor stops them),
+  which a real vehicle would not survive either; not a collision (the pair counts stay pairs);
 - ``d_min_scaled``: the smallest collision-scaled distance over every pair, the leader included:
   below 1 is a collision. For the sphere it is the centre distance over the collision distance;
   for an ellipsoid of horizontal radius a and vertical radius c (a platform's collision model,
@@ -45,7 +48,8 @@ import numpy as np
 from i2sl.sim.neighbours import Neighbours, nearest
 
 STEP_METRICS = ("d_min", "d_max", "colliding_pairs", "follower_colliding_pairs", "leader_contacts", "separated", "leader_dist_mean",
-                "leader_dist_max", "order", "union", "excluded_contacts", "excluded_dist_min", "d_min_scaled")
+                "leader_dist_max", "order", "union", "excluded_contacts", "excluded_dist_min", "d_min_scaled", "z_min",
+                "floor_contacts")
 EXACT_MAX_FOLLOWERS = 64  # above this many followers, pair metrics use the k-nearest structure
 METRIC_NEIGHBOURS = 8  # k of that structure when the caller does not pass one
 DIAMETER_DIRECTIONS = 64  # directions (a half sphere) whose extreme agents estimate d_max
@@ -205,7 +209,7 @@ def _pairs_nearest(fol: np.ndarray, nb: Neighbours, collision_m: float, separati
 
 def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separation_m: float,
                  neighbours: Neighbours | None = None, excluded: np.ndarray | None = None,
-                 ellipsoid: tuple[float, float] | None = None) -> dict[str, np.ndarray]:
+                 ellipsoid: tuple[float, float] | None = None, floor_contact_m: float = 0.0) -> dict[str, np.ndarray]:
     """All per-step metrics of E worlds.
 
     With ``excluded`` (a failed follower, :mod:`i2sl.rollout.faults`), separation is defined over
@@ -225,6 +229,7 @@ def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separatio
             (at most F - 2 per world, so two remain); None: none.
         ellipsoid: (horizontal, vertical) radii [m] of the collision ellipsoid of a pair's centre
             distance; None: the sphere of ``collision_m``.
+        floor_contact_m: a follower whose centre is this close to the floor (z = 0) touches it [m].
     """
     fol = pos[:, 1:]
     f = fol.shape[1]
@@ -268,6 +273,8 @@ def step_metrics(pos: np.ndarray, vel: np.ndarray, collision_m: float, separatio
         "excluded_contacts": ex_contacts,
         "excluded_dist_min": ex_dist,
         "d_min_scaled": d_min_scaled,
+        "z_min": fol[..., 2].min(axis=-1),
+        "floor_contacts": (fol[..., 2] <= floor_contact_m).sum(axis=-1),
     }
 
 
@@ -287,6 +294,8 @@ def flight_metrics(step: dict[str, np.ndarray], alive: np.ndarray, dt: float) ->
         failed follower, the leader included; 0 without a fault), ``failed_d_min`` (closest
         approach of any agent to the failed follower [m], inf without a fault), ``d_min``, ``d_max`` (extremes over the flight),
         ``d_min_scaled`` (the smallest collision-scaled distance, the leader included; < 1 collided),
+        ``floor_contacts`` (onsets of a follower touching the floor), ``min_altitude_m`` (the lowest
+        follower altitude over the flight [m]),
         ``mean_leader_distance_m``, ``max_leader_distance_m``, ``mean_order``, ``min_union``,
         ``duration_s``.
     """
@@ -319,5 +328,7 @@ def flight_metrics(step: dict[str, np.ndarray], alive: np.ndarray, dt: float) ->
         "mean_order": masked(step["order"], 0.0).sum(axis=0) / steps,
         "min_union": masked(step["union"], np.inf).min(axis=0),
         **({"d_min_scaled": masked(step["d_min_scaled"], np.inf).min(axis=0)} if "d_min_scaled" in step else {}),
+        **({"floor_contacts": onsets(step["floor_contacts"]),
+            "min_altitude_m": masked(step["z_min"], np.inf).min(axis=0)} if "z_min" in step else {}),
         "duration_s": a.sum(axis=0) * dt,
     }

@@ -116,14 +116,17 @@ def markdown_table(summary: pd.DataFrame) -> str:
             "| with separation | median d_min [m] | median d_max [m] | mean leader dist [m] | d_min vs oracle "
             "| d_max vs oracle | bar |")
     fault = "failed_collision_flights" in summary  # faults.*: collisions with / closest approach to the failed one
+    floor = "floor_flights" in summary  # the metrics count floor contacts (not in older files)
+    head += " with floor contact |" if floor else ""
     head += " with collision with the failed follower | closest to it [m] |" if fault else ""
-    lines = [head, "|" + "---|" * (15 if fault else 13)]
+    lines = [head, "|" + "---|" * (13 + floor + 2 * fault)]
     for _, r in summary.iterrows():
         lines.append(f"| {r.controller} | {r.experiment} | {r.spawn} | {r.flights} | {r.collision_flights} | "
                      f"{r.follower_collision_flights} | "
                      f"{r.separation_flights} | {r.median_d_min:.2f} | {r.median_d_max:.2f} | "
                      f"{r.mean_leader_distance:.2f} | {r.d_min_vs_oracle:+.0%} | {r.d_max_vs_oracle:+.0%} | "
                      f"{'yes' if r.meets_bar else 'no'} |"
+                     + (f" {r.floor_flights} |" if floor else "")
                      + (f" {r.failed_collision_flights} | {r.min_failed_d_min:.2f} |" if fault else ""))
     return "\n".join(lines) + "\n"
 

@@ -39,6 +39,7 @@ def iteration_table(cfg: I2SLConfig, evals: list[pd.DataFrame]) -> pd.DataFrame:
                 "follower_collision_flights": int((df.follower_collisions > 0).sum())
                 if "follower_collisions" in df else None,
                 "separation_flights": int((df.separations > 0).sum()),
+                "floor_flights": int((df.floor_contacts > 0).sum()) if "floor_contacts" in df else None,
                 "median_d_min": float(df.d_min.median()), "median_d_max": float(df.d_max.median()),
                 "mean_leader_distance": float(df.mean_leader_distance_m.mean())}
 
@@ -72,7 +73,7 @@ def _cells(df: pd.DataFrame) -> str:
 def _md(df: pd.DataFrame) -> str:
     own = [c for c in OWN_ERROR_COLUMNS if c in df and df[c].notna().any()]
     cols = ["row", "beta", "samples", "val_loss", "val_nmse_f2", *own, "flights", "collision_flights",
-            "follower_collision_flights", "separation_flights", "median_d_min", "median_d_max", "mean_leader_distance"]
+            "follower_collision_flights", "separation_flights", "floor_flights", "median_d_min", "median_d_max", "mean_leader_distance"]
     head = "| " + " | ".join(cols) + " |\n|" + "---|" * len(cols) + "\n"
     body = ""
     for _, r in df.iterrows():
@@ -82,7 +83,7 @@ def _md(df: pd.DataFrame) -> str:
             if v is None or (isinstance(v, float) and np.isnan(v)):
                 vals.append("")
             elif isinstance(v, float):
-                vals.append(f"{v:.4g}" if c in ("val_loss", "val_nmse_f2", *OWN_ERROR_COLUMNS) else f"{int(v)}" if c == "samples" else f"{v:.2f}")
+                vals.append(f"{v:.4g}" if c in ("val_loss", "val_nmse_f2", *OWN_ERROR_COLUMNS) else f"{int(v)}" if c in ("samples", "floor_flights") else f"{v:.2f}")
             else:
                 vals.append(str(v))
         body += "| " + " | ".join(vals) + " |\n"

@@ -1,8 +1,8 @@
 """The flight-summary aggregation shared by evaluate, generalize and the transfer cells.
 
 One row per group of ``metrics.parquet`` rows (a cell and a controller): how many flights, how
-many had a collision (the leader included), a follower-follower collision (the paper's count) or a
-separation, the median d_min / d_max and the mean leader distance; then each row's medians
+many had a collision (the leader included), a follower-follower collision (the paper's count), a
+separation or a floor contact (``floor_flights``, where the metrics have it), the median d_min / d_max and the mean leader distance; then each row's medians
 against the reference controller (the oracle) of the same group.
 """
 
@@ -25,11 +25,12 @@ def flight_summary(df: pd.DataFrame, by: Sequence[str], *, first: Sequence[str] 
     ``first`` columns (constant within a group) come first; ``extra`` named aggregations last.
     """
     g = df.groupby(list(by), sort=False)
+    floor = {"floor_flights": _flights_with("floor_contacts")} if "floor_contacts" in df else {}  # not in older files
     return g.agg(**{c: (c, "first") for c in first},
                  flights=("flight", "size"),
                  collision_flights=_flights_with("collisions"),  # the leader included
                  follower_collision_flights=_flights_with("follower_collisions"),  # the paper's count
-                 separation_flights=_flights_with("separations"),
+                 separation_flights=_flights_with("separations"), **floor,
                  median_d_min=("d_min", "median"), median_d_max=("d_max", "median"),
                  mean_leader_distance=("mean_leader_distance_m", "mean"),
                  **(extra or {})).reset_index()

@@ -1,7 +1,8 @@
 """Which evaluation flights a reviewer opens: every bad flight and the lowest d_min ones.
 
-A flight is *bad* when it had a collision or a separation (``collisions`` / ``separations`` of
-``metrics.parquet``, see i2sl.sim.metrics). Flights are named ``EXPERIMENT-SPAWN:INDEX`` (e.g.
+A flight is *bad* when it had a collision, a separation or a floor contact (``collisions`` /
+``separations`` / ``floor_contacts`` of ``metrics.parquet``, see i2sl.sim.metrics; files written
+before the floor was counted have no ``floor_contacts``). Flights are named ``EXPERIMENT-SPAWN:INDEX`` (e.g.
 ``zigzag-line:3``): the cell and the flight's index among the cell's ``evaluate.flights`` parallel
 worlds. Every controller of a cell flies the same index from the same spawn and noise streams, so
 that name is also what ``i2sl review`` takes.
@@ -23,15 +24,17 @@ BAR = 0.25  # the bar (issues 4, 9, 11): median d_min and d_max within +-25 % of
 
 
 def meets_bar(summary: pd.DataFrame) -> pd.Series:
-    """Per summary row: no flight with a collision or a separation, and d_min and d_max relative to
-    the oracle (``d_min_vs_oracle``, ``d_max_vs_oracle``) within +-``BAR``."""
-    return ((summary.collision_flights == 0) & (summary.separation_flights == 0)
+    """Per summary row: no flight with a collision, a separation or a floor contact, and d_min and
+    d_max relative to the oracle (``d_min_vs_oracle``, ``d_max_vs_oracle``) within +-``BAR``."""
+    floor = summary.floor_flights == 0 if "floor_flights" in summary else True
+    return ((summary.collision_flights == 0) & (summary.separation_flights == 0) & floor
             & (summary.d_min_vs_oracle.abs() <= BAR) & (summary.d_max_vs_oracle.abs() <= BAR))
 
 
 def is_bad(df: pd.DataFrame) -> pd.Series:
-    """Per flight row: a collision or a separation happened."""
-    return (df["collisions"] > 0) | (df["separations"] > 0)
+    """Per flight row: a collision, a separation or a floor contact happened."""
+    bad = (df["collisions"] > 0) | (df["separations"] > 0)
+    return bad | (df["floor_contacts"] > 0) if "floor_contacts" in df else bad
 
 
 def flights_to_record(policy: str, bad: np.ndarray, d_min: np.ndarray | None = None,
