@@ -43,8 +43,6 @@ leader:
   climb_band_m: 0.8                  # absolute: collection climbs stay within 0.8 m of 1 m (above the floor)
 flocking:
   r_max_m: 30.0
-  floor_m: 0.5                       # indoors at 1 m: the floor repels a follower below 0.5 m (at IRIS's 45 m it never matters)
-  k_floor: 0.45                      # as the leader does (k_sep_leader): 0.6 m/s up at 0.3 m; without it the expert grounds a follower in every line flight
   vmax_ms: 0.6                       # 2 m/s scaled
   k_sep: 0.63                        # reynolds (recipe=paper): 7 m^2/s x 0.09
   k_coh: 1.0

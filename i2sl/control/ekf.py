@@ -25,7 +25,6 @@ import numpy as np
 
 from i2sl.contracts.controllers import ReadingsController
 from i2sl.contracts.readings import (
-    OWN_HEIGHT,
     OWN_VX,
     OWN_VY,
     RSS,
@@ -70,7 +69,6 @@ class EkfController(ReadingsController):
         self._last_mig: np.ndarray | None = None
         self._seen = 0  # control steps fed to the filters
         self._own_vel = np.zeros((0, 0, 2))  # each follower's own velocity of the last step [m/s]
-        self._own_height = np.zeros((0, 0))  # and its own height estimate [m] (the floor term)
 
     def reset(self, worlds: int) -> None:
         self.state = None
@@ -89,7 +87,6 @@ class EkfController(ReadingsController):
             self.state = self.filter.init(self.params, newest.shape[0], newest.shape[2])
             self._age_s = np.full(newest.shape[:3], np.inf)
         self._own_vel = newest[:, :, 0, [OWN_VX, OWN_VY]]  # (E, F, 2) [m/s]: the same in every slot
-        self._own_height = newest[:, :, 0, OWN_HEIGHT]  # (E, F) [m]
         inputs = inputs_from_readings(newest, invert_range_m(self.radio, newest[..., RSS]))  # lost ones: ignored
         self.state = self.filter.step(self.params, self.state, inputs, self.dt_s)
         got = inputs.received[:, 1:] & ~np.eye(*self._age_s.shape[1:], 1, dtype=bool)  # never a follower's own slot
@@ -121,7 +118,7 @@ class EkfController(ReadingsController):
         take = np.arange(f)[:, None]
         out = expert_of_surroundings(self.cfg, Surroundings(rel=rel[:, take, idx], mask=ok[:, take, idx],
                                                             rel_vel=vel[:, take, idx], to_leader=rel[:, :, 0],
-                                                            leader_vel=vel[:, :, 0], height=self._own_height))
+                                                            leader_vel=vel[:, :, 0]))
         held = self._last_mig if self._last_mig is not None else 0.0  # no usable leader yet: no migration
         mig = self._last_mig = np.where(ok[:, :, 0, None], out.migration, held)
         return mig, out.reynolds

@@ -5,9 +5,7 @@ log-distance model with the mean noise loss added back; direction from azimuth a
 averages the last H estimates to damp the shadowing, and runs ``flocking.expert`` on them. An
 expert that reads neighbour velocities (:func:`~i2sl.flocking.experts.needs_velocity`: a custom expert too) gets the
 relative velocities v_j - v_i estimated as the least-squares slope of the same H estimates over
-time. Lost readings drop the neighbour; a lost leader reading keeps the last leader term (F1). The
-expert's floor term (``flocking.floor_m``) needs the follower's own height: it is read from the
-own-state channels where the profile has them (``sensor.messages``) and left out where it has not.
+time. Lost readings drop the neighbour; a lost leader reading keeps the last leader term (F1).
 
 It lives here, not in ``i2sl.flocking``, because it reads sensors: the experts stay free of the
 radio model (an import-linter contract holds it).
@@ -18,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from i2sl.contracts.controllers import ReadingsController
-from i2sl.contracts.readings import AZ, EL, OWN_HEIGHT, RSS, VALID, ReadingWindow
+from i2sl.contracts.readings import AZ, EL, RSS, VALID, ReadingWindow
 from i2sl.flocking.config import FlockingConfig
 from i2sl.flocking.experts import expert_of_surroundings, needs_velocity
 from i2sl.flocking.relative import Surroundings
@@ -81,10 +79,8 @@ class InvertedController(ReadingsController):
         nb = np.moveaxis(window.neighbours(), 2, -2)  # (E, F, F-1, H, 4)
         rel_l, vel_l, ok_l = self._relative(lead, velocity)  # (E, F, 3), (E, F, 3), (E, F)
         rel_n, vel_n, ok_n = self._relative(nb, velocity)  # (E, F, F-1, 3), ..., (E, F, F-1)
-        r = window.readings
-        height = r[:, :, -1, 0, OWN_HEIGHT].astype(float) if r.shape[-1] > OWN_HEIGHT else None  # (E, F) own height, with the messages
         out = expert_of_surroundings(self.cfg, Surroundings(rel=rel_n, mask=ok_n, rel_vel=vel_n,
-                                                            to_leader=rel_l, leader_vel=vel_l, height=height))
+                                                            to_leader=rel_l, leader_vel=vel_l))
         mig = out.migration
         if self._last_mig is not None:
             mig = np.where(ok_l[..., None], mig, self._last_mig)

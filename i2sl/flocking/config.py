@@ -97,8 +97,6 @@ class FlockingConfig:
     r_max_m: float = 100.0  # neighbourhood radius [m] (eq. 1; never binding in the paper), every expert
     vmax_ms: float = 2.0  # norm bound of the command [m/s] (eq. 5), every expert
     max_neighbours: int = 0  # eq. 1 keeps only the k nearest followers within r_max_m, sensed the same way (0: all, the paper)
-    floor_m: float = 0.0  # the floor repels a follower below this height [m], every expert (0: no floor term, the paper)
-    k_floor: float = 0.0  # its gain [m^2/s]: k_floor (1/h - 1/floor_m) upwards at height h, at most vmax_ms
     reynolds_safe: ReynoldsSafeParams = field(default_factory=ReynoldsSafeParams)  # expert=reynolds_safe
     olfati_saber: OlfatiSaberParams = field(default_factory=OlfatiSaberParams)  # expert=olfati_saber
     vasarhelyi: VasarhelyiParams = field(default_factory=VasarhelyiParams)  # expert=vasarhelyi
@@ -114,8 +112,6 @@ class FlockingConfig:
             check(getattr(self, name) >= 0, f"flocking.{name}", getattr(self, name), "must be >= 0")
         check(self.r_max_m > 0, "flocking.r_max_m", self.r_max_m, "must be > 0")
         check(self.vmax_ms > 0, "flocking.vmax_ms", self.vmax_ms, "must be > 0")
-        check(self.floor_m >= 0, "flocking.floor_m", self.floor_m, "must be >= 0 (0: no floor term)")
-        check(self.k_floor >= 0, "flocking.k_floor", self.k_floor, "must be >= 0")
         check(self.max_neighbours >= 0, "flocking.max_neighbours", self.max_neighbours, "must be >= 0 (0: all)")
 
     def neighbour_cap(self, followers: int) -> int:

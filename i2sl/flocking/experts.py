@@ -14,11 +14,10 @@ import numpy as np
 from i2sl.errors import UserError
 from i2sl.flocking.config import FlockingConfig
 from i2sl.flocking.olfati_saber import olfati_saber_expert
-from i2sl.flocking.relative import FlockingCommand, Surroundings, floor_term, from_truth
+from i2sl.flocking.relative import FlockingCommand, Surroundings, from_truth
 from i2sl.flocking.reynolds import reynolds_expert
 from i2sl.flocking.reynolds_safe import reynolds_safe_expert
 from i2sl.flocking.vasarhelyi import vasarhelyi_expert
-from i2sl.geometry import clamp_norm
 from i2sl.targets import load_target
 
 Expert = Callable[[FlockingConfig, Surroundings], FlockingCommand]
@@ -63,21 +62,10 @@ def _checked(cfg: FlockingConfig, out: object, s: Surroundings, *, finite: bool 
 
 
 def expert_of_surroundings(cfg: FlockingConfig, s: Surroundings) -> FlockingCommand:
-    """The configured expert on given surroundings (true, or estimated from readings).
-
-    With ``flocking.floor_m > 0`` the floor term (:func:`~i2sl.flocking.relative.floor_term`) of
-    a follower that knows its height (``s.height``) is added to the Reynolds (F2) label, and the
-    command is the bounded sum again: any expert, a custom one included, keeps off the floor.
-    """
+    """The configured expert on given surroundings (true, or estimated from readings)."""
     if cfg.expert == "custom":
-        out = _checked(cfg, custom_expert(cfg)(cfg, s), s)
-    else:
-        out = EXPERT_MODELS[cfg.expert](cfg, s)
-    if cfg.floor_m > 0 and cfg.k_floor > 0 and s.height is not None:
-        rey = out.reynolds + floor_term(cfg, s.height)
-        out = FlockingCommand(migration=out.migration, reynolds=rey,
-                              command=clamp_norm(out.migration + rey, cfg.vmax_ms), reynolds_sum=out.reynolds_sum)
-    return out
+        return _checked(cfg, custom_expert(cfg)(cfg, s), s)
+    return EXPERT_MODELS[cfg.expert](cfg, s)
 
 
 def check_custom_expert(cfg: FlockingConfig, pos: np.ndarray, vel: np.ndarray) -> None:

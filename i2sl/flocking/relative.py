@@ -47,8 +47,6 @@ class Surroundings:
         rel_vel: (E, F, K, 3) v_j - v_i [m/s] (zeros where unknown).
         to_leader: (E, F, 3) p_L - p_i [m].
         leader_vel: (E, F, 3) v_L - v_i [m/s].
-        height: (E, F) each follower's own height above the floor [m] (the floor term,
-            :func:`floor_term`); None where the follower does not know it.
     """
 
     rel: np.ndarray
@@ -56,7 +54,6 @@ class Surroundings:
     rel_vel: np.ndarray
     to_leader: np.ndarray
     leader_vel: np.ndarray
-    height: np.ndarray | None = None
 
 
 def from_truth(cfg: FlockingConfig, pos: np.ndarray, vel: np.ndarray | None = None) -> Surroundings:
@@ -85,27 +82,7 @@ def from_truth(cfg: FlockingConfig, pos: np.ndarray, vel: np.ndarray | None = No
         rel_vel = fvel[:, None, :, :] - fvel[:, :, None, :]  # (E, F, F, 3) v_j - v_i
         mask = np.broadcast_to(~np.eye(f, dtype=bool), rel.shape[:3])
     return Surroundings(rel=rel, mask=mask, rel_vel=rel_vel, to_leader=pos[:, :1, :] - fol,
-                        leader_vel=vel[:, :1, :] - fvel, height=fol[..., 2])  # the floor is z = 0
-
-
-def floor_term(cfg: FlockingConfig, height: np.ndarray) -> np.ndarray:
-    """The floor as a separation neighbour directly below: (E, F, 3) [m/s], upwards only.
-
-    ``k_floor (1/h - 1/floor_m)`` at height h < ``floor_m`` (zero at ``floor_m``, continuous),
-    at most ``vmax_ms`` (on the floor too), zero above ``floor_m`` and with ``floor_m = 0``.
-    Indoors at 1 m (``platform=crazyflie``) the 3-D separation of a squeezed line otherwise
-    pushes a follower down to the floor (docs/platform.md, "How low the swarms fly").
-
-    Args:
-        cfg: ``floor_m``, ``k_floor`` and the bound ``vmax_ms``.
-        height: (E, F) own heights above the floor [m].
-    """
-    out = np.zeros((*height.shape, 3))
-    if cfg.floor_m > 0 and cfg.k_floor > 0:
-        h = np.asarray(height, dtype=float)
-        push = cfg.k_floor * (1.0 / np.maximum(h, 1e-6) - 1.0 / cfg.floor_m)
-        out[..., 2] = np.where(h < cfg.floor_m, np.minimum(push, cfg.vmax_ms), 0.0)
-    return out
+                        leader_vel=vel[:, :1, :] - fvel)
 
 
 def neighbour_mask(cfg: FlockingConfig, s: Surroundings) -> tuple[np.ndarray, np.ndarray]:
