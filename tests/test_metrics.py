@@ -75,3 +75,23 @@ def test_a_floor_contact_is_a_bad_flight_and_misses_the_bar():
     s = pd.DataFrame({"collision_flights": [0, 0], "separation_flights": [0, 0], "floor_flights": [0, 1],
                       "d_min_vs_oracle": [0.0, 0.0], "d_max_vs_oracle": [0.0, 0.0]})
     assert meets_bar(s).tolist() == [True, False]
+
+
+def test_the_floor_guard_lifts_a_low_follower_only() -> None:
+    from i2sl.config.compose import load_config
+    from i2sl.sim.dynamics import floor_guard, sanitize_setpoint
+    from i2sl.sim.state import make_params
+
+    cfg = load_config(["platform=crazyflie"])[0]
+    p = make_params(cfg.sim, cfg.swarm, 0.3)
+    assert p.floor_guard_m == 0.5
+    f = cfg.swarm.agents - 1
+    pos = np.ones((1, f + 1, 3))
+    pos[0, 0, 2] = 0.1  # the leader low: not guarded
+    pos[0, 1, 2] = 0.4  # a follower below the guard
+    pos[0, 2, 2] = 0.0  # one on the floor
+    sp, _ = sanitize_setpoint(np.full((1, f + 1, 3), [0.0, 0.0, -0.3]), p, pos)
+    assert sp[0, 0, 2] == -0.3 and sp[0, 3, 2] == -0.3  # the leader and a follower at 1 m fly as asked
+    assert abs(sp[0, 1, 2] - 0.45 * (1 / 0.4 - 1 / 0.5)) < 1e-12
+    assert abs(sp[0, 2, 2] - 0.3) < 1e-12  # at most the follower's speed limit
+    assert np.all(np.isinf(floor_guard(np.full((1, f), 0.2), make_params(load_config([])[0].sim, cfg.swarm, 0.3))))

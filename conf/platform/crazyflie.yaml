@@ -17,6 +17,8 @@ sim:
   ellipsoid_z_m: 0.30
   separation_distance_m: 9.0         # the IRIS's 30 m scaled
   floor_contact_m: 0.0145            # a floor contact: the centre within half the Crazyflie's 29 mm height (Bitcraze CF 2.1 datasheet)
+  floor_guard_m: 0.5                 # indoors at 1 m: below 0.5 m a follower climbs at least 0.45 (1/h - 1/0.5) m/s, whatever it is commanded
+  floor_guard_k: 0.45                # as the leader repels (k_sep_leader); without the guard the expert grounds a follower in every line flight
   downwash:
     enabled: true                    # the push below another, fitted to the Neural-Swarm logs (i2sl/sim/downwash.py)
   vehicle:                           # the reduced model fitted to RotorPy's Crazyflie by `i2sl fidelity platform=crazyflie`

@@ -213,7 +213,7 @@ class RotorPyPhysics:
         Returns:
             the state one control period later; ``acc`` holds the last demanded acceleration [m/s^2].
         """
-        sp_np, refused = sanitize_setpoint(vel_sp, self.params)
+        sp_np, refused = sanitize_setpoint(vel_sp, self.params, state.pos)
         e, n, _ = state.pos.shape
         r = e * n
         veh = self._vehicle(r)

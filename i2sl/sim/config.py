@@ -123,6 +123,11 @@ class SimConfig:
     # a follower whose centre comes this close to the floor (z = 0) touches it [m] (0: where the floor
     # stops a descent); a floor contact is a bad flight like a collision (platform=crazyflie: half its height)
     floor_contact_m: float = 0.0
+    # the followers' floor guard, below the controller (as a vehicle's altitude limiter): under floor_guard_m
+    # a follower climbs at least floor_guard_k (1/h - 1/floor_guard_m) [m/s] at height h, whatever it is
+    # commanded (at most its speed limit). 0: off (the paper; IRIS). platform=crazyflie: 0.5 m, 0.45 m^2/s
+    floor_guard_m: float = 0.0
+    floor_guard_k: float = 0.45
     # a follower within collision_distance_m of the leader ends a flight or episode like any collision;
     # False: only follower pairs end it (the paper's rule; both are still counted in the metrics)
     stop_at_leader_contact: bool = True
@@ -148,6 +153,8 @@ class SimConfig:
         check(self.takeoff_altitude_m > 0, "sim.takeoff_altitude_m", self.takeoff_altitude_m, "must be > 0")
         check(self.takeoff_speed_ms > 0, "sim.takeoff_speed_ms", self.takeoff_speed_ms, "must be > 0")
         check(self.takeoff_timeout_s > 0, "sim.takeoff_timeout_s", self.takeoff_timeout_s, "must be > 0")
+        check(self.floor_guard_m >= 0, "sim.floor_guard_m", self.floor_guard_m, "must be >= 0 (0: off)")
+        check(self.floor_guard_k > 0, "sim.floor_guard_k", self.floor_guard_k, "must be > 0")
         check(self.floor_contact_m >= 0, "sim.floor_contact_m", self.floor_contact_m, "must be >= 0")
         check(self.collision_distance_m > 0, "sim.collision_distance_m", self.collision_distance_m, "must be > 0")
         check(self.collision_shape in COLLISION_SHAPES, "sim.collision_shape", self.collision_shape,

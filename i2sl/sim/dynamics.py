@@ -24,18 +24,38 @@ from i2sl.sim.state import SimParams, SwarmState
 _ENVELOPE_MARGIN = 1e-9
 
 
-def sanitize_setpoint(vel_sp: np.ndarray, params: SimParams) -> tuple[np.ndarray, np.ndarray]:
-    """Refuse non-finite setpoints like an autopilot (hover instead) and apply role speed limits.
+def floor_guard(height: np.ndarray, params: SimParams) -> np.ndarray:
+    """The least vertical setpoint the floor guard lets a follower fly at height h [m/s], (E, F).
+
+    ``k (1/h - 1/h0)`` below h0 = ``floor_guard_m`` (zero at h0, growing as the floor nears: the
+    floor repels like a separation neighbour directly below), at most the follower's speed limit;
+    -inf (no bound) at and above h0 and with the guard off.
+    """
+    h0, k = params.floor_guard_m, params.floor_guard_k
+    out = np.full(height.shape, -np.inf)
+    if h0 > 0 and k > 0:
+        up = np.minimum(k * (1.0 / np.maximum(height, 1e-6) - 1.0 / h0), params.max_speed[1:])
+        out = np.where(height < h0, up, out)
+    return out
+
+
+def sanitize_setpoint(vel_sp: np.ndarray, params: SimParams, pos: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Refuse non-finite setpoints like an autopilot (hover instead), apply the followers' floor
+    guard (``sim.floor_guard_m``: below it a follower climbs at least :func:`floor_guard`, whatever
+    its controller asks) and the role speed limits.
 
     Args:
         vel_sp: (E, N, 3) requested velocity [m/s].
         params: simulator parameters.
+        pos: (E, N, 3) positions [m] (the floor guard reads the followers' heights); None: no guard.
 
     Returns:
         the setpoint actually tracked (E, N, 3) [m/s] and the per-world count of refused agents (E,).
     """
     bad = ~np.isfinite(vel_sp).all(axis=-1)  # (E, N)
     sp = np.where(bad[..., None], 0.0, vel_sp) if bad.any() else np.array(vel_sp, dtype=float)
+    if pos is not None and params.floor_guard_m > 0:
+        sp[:, 1:, 2] = np.maximum(sp[:, 1:, 2], floor_guard(pos[:, 1:, 2], params))
     speed = np.sqrt(np.einsum("enc,enc->en", sp, sp))  # (E, N)
     scale = np.minimum(1.0, params.max_speed[None, :] / np.maximum(speed, 1e-12))  # clamp_norm
     sp *= scale[..., None]
@@ -233,7 +253,7 @@ def step(params: SimParams, state: SwarmState, vel_sp: np.ndarray, rng: np.rando
     Returns:
         the state one control period later (new arrays; ``state`` is not modified).
     """
-    sp, refused = sanitize_setpoint(vel_sp, params)
+    sp, refused = sanitize_setpoint(vel_sp, params, state.pos)
     wind = _wind_step(state.wind, params, params.dt * params.substeps, rng)
     e, n, _ = state.pos.shape
     ext = None

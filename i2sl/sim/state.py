@@ -50,6 +50,7 @@ class SimParams:
         max_speed: (N,) speed limit per agent [m/s] (role: leader or follower).
         wind_on, wind_mean (3,), wind_sigma [m/s], wind_tau [s]: Ornstein–Uhlenbeck gusts.
         downwash: the downwash model (:mod:`i2sl.sim.downwash`), None when off.
+        floor_guard_m, floor_guard_k: the followers' floor guard (``sim.floor_guard_m``; 0: off) [m], [m^2/s].
     """
 
     dt: float
@@ -69,6 +70,8 @@ class SimParams:
     wind_sigma: float
     wind_tau: float
     downwash: DownwashConfig | None = None
+    floor_guard_m: float = 0.0
+    floor_guard_k: float = 0.0
 
 
 def make_params(sim: SimConfig, swarm: SwarmConfig, leader_speed_ms: float) -> SimParams:
@@ -101,6 +104,8 @@ def make_params(sim: SimConfig, swarm: SwarmConfig, leader_speed_ms: float) -> S
         wind_sigma=sim.wind.sigma_ms,
         wind_tau=sim.wind.tau_s,
         downwash=sim.downwash if sim.downwash.enabled else None,
+        floor_guard_m=sim.floor_guard_m,
+        floor_guard_k=sim.floor_guard_k,
     )
 
 
