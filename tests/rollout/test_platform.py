@@ -79,6 +79,9 @@ def test_ellipsoid_counts_the_leader_and_the_nearest_path_agrees() -> None:
     ("sim.ellipsoid_z_m=-0.3", "sim.ellipsoid_z_m=-0.3: must be > 0"),
     ("sim.collision_shape=cube", "sim.collision_shape='cube': must be one of"),
     ("platform=hovercraft", "platform=hovercraft: unknown option; choose one of"),
+    ("sim.floor_guard_m=-1", "sim.floor_guard_m=-1.0: must be >= 0"),
+    ("sim.floor_guard_k=0", "sim.floor_guard_k=0.0: must be > 0"),
+    ("sim.floor_contact_m=-0.1", "sim.floor_contact_m=-0.1: must be >= 0"),
 ])
 def test_bad_platform_input_is_refused(override, needle) -> None:
     with pytest.raises(UserError, match=needle.replace("(", r"\(").replace(".", r"\.")):
@@ -135,3 +138,20 @@ def test_downwash_fades_with_height_and_offset_and_adds_up() -> None:
     far = pos.copy()
     far[0, 1, 2] = 1.2  # beyond range_m = 1 m: no push
     assert downwash_accel(far[:, :2], dw)[0, 0, 2] == 0.0
+
+
+@pytest.mark.parametrize("guard", [True, False], ids=["guarded", "unguarded"])
+def test_the_crazyflie_expert_keeps_off_the_floor_only_with_the_guard(guard) -> None:
+    """From the line spawn the oracle's single file buckles vertically: one follower lands within
+    15 s of the release without the floor guard, none comes below 0.4 m with it (docs/platform.md)."""
+    over = ["platform=crazyflie", "controller=oracle", "experiment.flights=2", "experiment.max_duration_s=20"]
+    cfg = load_config([*over, *([] if guard else ["sim.floor_guard_m=0"])])[0]
+    world = world_from_config(cfg)
+    log = fly_experiment(world, make_controller(cfg, world), cfg.experiment,
+                         derive_rng(cfg.seed, "flights", cfg.experiment.name), cfg.seed)
+    lowest = log.metrics["z_min"].min(axis=0)  # (E,)
+    contacts = log.metrics["floor_contacts"].max(axis=0)
+    if guard:
+        assert (lowest > 0.4).all() and (contacts == 0).all()
+    else:
+        assert (lowest < 0.0145).all() and (contacts > 0).all()
