@@ -95,3 +95,15 @@ def test_the_floor_guard_lifts_a_low_follower_only() -> None:
     assert abs(sp[0, 1, 2] - 0.45 * (1 / 0.4 - 1 / 0.5)) < 1e-12
     assert abs(sp[0, 2, 2] - 0.3) < 1e-12  # at most the follower's speed limit
     assert np.all(np.isinf(floor_guard(np.full((1, f), 0.2), make_params(load_config([])[0].sim, cfg.swarm, 0.3))))
+
+
+def test_the_worst_flights_name_a_floor_contact() -> None:
+    import pandas as pd
+
+    from i2sl.workflow.evaluation.worst import worst_flights
+    df = pd.DataFrame({"controller": ["learned"] * 3, "experiment": ["zigzag"] * 3, "spawn": ["line"] * 3,
+                       "flight": [0, 1, 2], "seed": [0] * 3, "d_min": [0.3, 0.31, 0.29], "d_max": [3.0] * 3,
+                       "collisions": [0, 0, 0], "separations": [0, 0, 0], "floor_contacts": [0, 2, 0],
+                       "end_reason": ["time"] * 3})
+    w = worst_flights(df, lowest=1)
+    assert w.iloc[0].flight == 1 and w.iloc[0].why == "floor contact"  # the bad one first

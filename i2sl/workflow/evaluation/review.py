@@ -55,7 +55,8 @@ def pick_flight(df: pd.DataFrame, spec: str | None) -> tuple[str, str, int, str]
     if spec is not None:
         return (*parse_flight(spec, df), "as asked")
     w = worst_flight(df)
-    why = "collision" if w.collisions > 0 else "separation" if w.separations > 0 else "lowest d_min"
+    why = ("collision" if w.collisions > 0 else "separation" if w.separations > 0
+           else "floor contact" if w.get("floor_contacts", 0) > 0 else "lowest d_min")
     return str(w.experiment), str(w.spawn), int(w.flight), f"worst flight of {w.controller} ({why})"
 
 

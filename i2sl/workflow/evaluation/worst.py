@@ -43,7 +43,7 @@ def flights_to_record(policy: str, bad: np.ndarray, d_min: np.ndarray | None = N
 
     Args:
         policy: ``all``, ``first_and_bad`` (flight 0 and every bad flight) or ``none``.
-        bad: (E,) bool, flight e had a collision or a separation.
+        bad: (E,) bool, flight e was bad (:func:`is_bad`).
         d_min: (E,) the flights' d_min [m]; with ``max_bad``, the bad flights kept are the lowest.
         max_bad: record at most this many bad flights per cell, the worst (0: all). A controller
             that fails every flight (IL4MRC) would otherwise fill the disk with recordings that
@@ -96,8 +96,9 @@ def parse_flight(spec: str, df: pd.DataFrame) -> tuple[str, str, int]:
 
 
 def rank(df: pd.DataFrame) -> pd.DataFrame:
-    """Flights worst first: bad ones (most collisions + separations first), then by d_min."""
-    keyed = df.assign(_bad=is_bad(df).astype(int), _events=df["collisions"] + df["separations"])
+    """Flights worst first: bad ones (most collisions + separations + floor contacts first), then by d_min."""
+    events = df["collisions"] + df["separations"] + (df["floor_contacts"] if "floor_contacts" in df else 0)
+    keyed = df.assign(_bad=is_bad(df).astype(int), _events=events)
     out = keyed.sort_values(["_bad", "_events", "d_min"], ascending=[False, False, True], kind="stable")
     return out.drop(columns=["_bad", "_events"])
 
@@ -117,14 +118,16 @@ def worst_flights(df: pd.DataFrame, lowest: int = LOWEST) -> pd.DataFrame:
     why: dict[int, list[str]] = {}
     for i, row in df[is_bad(df)].iterrows():
         why.setdefault(i, []).append(" and ".join(w for w, n in (("collision", row.collisions),
-                                                                  ("separation", row.separations)) if n > 0))
+                                                                  ("separation", row.separations),
+                                                                  ("floor contact", row.get("floor_contacts", 0)))
+                                                  if n > 0))
     for k, i in enumerate(df.sort_values("d_min", kind="stable").index[:lowest]):
         why.setdefault(i, []).append(f"lowest d_min #{k + 1}")
     for name, group in df.groupby("controller", sort=False):
         i = group.d_min.idxmin()
         if not any(w.startswith("lowest") for w in why.get(i, [])):
             why.setdefault(i, []).append(f"lowest d_min of {name}")
-    cols = [*COLUMNS, *(["rrd"] if "rrd" in df.columns else [])]
+    cols = [*COLUMNS, *(c for c in ("floor_contacts", "rrd") if c in df.columns)]
     picked = rank(df.loc[list(why), cols])
     return picked.assign(why=["; ".join(why[i]) for i in picked.index]).reset_index(drop=True)
 
@@ -142,7 +145,7 @@ def worst_markdown(df: pd.DataFrame, run_dir: str, lowest: int = LOWEST) -> str:
     lines = [
         "## Worst flights",
         "",
-        f"{bad} of {len(df)} flights had a collision or a separation; all of them are listed, with the "
+        f"{bad} of {len(df)} flights had a collision, a separation or a floor contact; all of them are listed, with the "
         f"{lowest} lowest d_min overall and each controller's lowest. `.rrd`: that flight's recording "
         f"(`rerun PATH`). `review`: flies the flight again with every controller on the same seed into one "
         f"side-by-side recording (flights are deterministic per seed, so unrecorded ones are regenerated).",
