@@ -12,8 +12,10 @@ with `controller=learned` (iteration 5 unless `iteration=` is given) and the ora
    release (its command along the unit vector to the other, mean over that second [m/s]; > 0:
    towards), next to the oracle's on the same flight (same spawn and noise).
 2. Per cell and controller, how low the followers fly: the flights in which a follower comes
-   below 0.2 m and below 0.05 m (the world's floor is z = 0: it stops a descent and is not a
-   collision), and the median over flights of the lowest follower altitude.
+   below 0.2 m and below 0.05 m (the world's floor is z = 0: it stops a descent; a follower within
+   `sim.floor_contact_m` of it is a floor contact, a bad flight, and `sim.floor_guard_m` keeps the
+   followers above it: docs/platform.md, "The floor counted and guarded"), and the median over
+   flights of the lowest follower altitude.
 
 Pure numpy; reads no files but the model.
 """
