@@ -28,8 +28,9 @@ class Physics(Protocol):
     def step(self, state: SwarmState, vel_sp: np.ndarray, rng: np.random.Generator) -> SwarmState:
         """Advance one control period under world-frame velocity setpoints (E, N, 3) [m/s], held.
 
-        Non-finite setpoints are refused (hover) and counted in ``state.rejected``, and each
-        agent's speed is limited to its role's ``max_speed``, as in :func:`i2sl.sim.dynamics.sanitize_setpoint`.
+        Non-finite setpoints are refused (hover) and counted in ``state.rejected``, a follower under
+        ``sim.floor_guard_m`` climbs at least the floor guard, and each agent's speed is limited to
+        its role's ``max_speed``, as in :func:`i2sl.sim.dynamics.sanitize_setpoint`.
         """
         ...
 
