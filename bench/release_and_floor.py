@@ -66,7 +66,7 @@ def main() -> None:
             hits.append(f"| {exp} | {spawn} | {e} | {(last - release) * dt:.1f} | {a}-{b} | "
                         f"{la:+.2f}, {lb:+.2f} | {oa:+.2f}, {ob:+.2f} |")
         for name, log in logs.items():
-            z = np.where(log.alive[:, :, None], log.pos[:, :, 1:, 2], np.inf).min(axis=(0, 2))  # (E,)
+            z = np.where(log.alive, log.metrics["z_min"], np.inf).min(axis=0)  # (E,) the lowest follower
             low = " | ".join(f"{int((z < m).sum())}/{len(z)}" for m in LOW_M)
             floor.append(f"| {exp} | {spawn} | {name} | {low} | {np.median(z):.2f} |")
     print("\n| experiment | spawn | flight | collision, s after release | pair (0: leader) | learned: each closing on the other, first second [m/s] | oracle, same flight |")

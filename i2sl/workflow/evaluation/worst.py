@@ -31,10 +31,14 @@ def meets_bar(summary: pd.DataFrame) -> pd.Series:
             & (summary.d_min_vs_oracle.abs() <= BAR) & (summary.d_max_vs_oracle.abs() <= BAR))
 
 
+def bad_events(df: pd.DataFrame) -> pd.Series:
+    """Per flight row: its collisions + separations + floor contacts (none in files from before)."""
+    return df["collisions"] + df["separations"] + (df["floor_contacts"] if "floor_contacts" in df else 0)
+
+
 def is_bad(df: pd.DataFrame) -> pd.Series:
     """Per flight row: a collision, a separation or a floor contact happened."""
-    bad = (df["collisions"] > 0) | (df["separations"] > 0)
-    return bad | (df["floor_contacts"] > 0) if "floor_contacts" in df else bad
+    return bad_events(df) > 0
 
 
 def flights_to_record(policy: str, bad: np.ndarray, d_min: np.ndarray | None = None,
@@ -97,8 +101,8 @@ def parse_flight(spec: str, df: pd.DataFrame) -> tuple[str, str, int]:
 
 def rank(df: pd.DataFrame) -> pd.DataFrame:
     """Flights worst first: bad ones (most collisions + separations + floor contacts first), then by d_min."""
-    events = df["collisions"] + df["separations"] + (df["floor_contacts"] if "floor_contacts" in df else 0)
-    keyed = df.assign(_bad=is_bad(df).astype(int), _events=events)
+    events = bad_events(df)
+    keyed = df.assign(_bad=(events > 0).astype(int), _events=events)
     out = keyed.sort_values(["_bad", "_events", "d_min"], ascending=[False, False, True], kind="stable")
     return out.drop(columns=["_bad", "_events"])
 
