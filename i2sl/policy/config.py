@@ -13,6 +13,7 @@ ANGLE_ENCODINGS = ("raw", "sincos")
 RECEIVED_RULES = ("newest", "window")
 SCHEDULES = ("constant", "cosine")
 PRECISIONS = ("fp32", "bf16")
+SHORTFALL_AXES = ("xyz", "xy")
 DEVICES = ("cpu", "auto", "cuda")
 
 
@@ -69,6 +70,11 @@ class TrainerConfig:
     close_weight: float = 0.0  # extra loss weight of close encounters: a row whose Reynolds label exceeds close_label_ms weighs 1 + close_weight (0 = off)
     close_label_ms: float = 1.0  # Reynolds-label norm that marks a close encounter [m/s] (reynolds_safe: 3 m^2/s / d, i.e. d < 3 m for one neighbour)
     follow_weight: float = 0.0  # extra loss on F1 falling short of its label along the label's direction, w * relu(|y| - p . y/|y|)^2 (a follower that may not know where the leader is still chases it at full speed; 0 = off)
+    # the axes on which follow_weight and repel_weight measure a shortfall: "xyz" (the label's 3-D direction)
+    # or "xy" (its horizontal part only; the vertical is then fitted by the plain squared error). Under a
+    # range-only radio "xyz" lets the net make up a horizontal shortfall it cannot avoid (no bearing) by an
+    # exaggerated vertical one, which it can (heights are in the messages): docs/platform.md
+    shortfall_axes: str = "xyz"
     repel_weight: float = 0.0  # extra loss on F2's sum part falling short of its label along the label's direction, w * relu(|y| - p . y/|y|)^2 (risk-averse repulsion; 0 = off); only model.pooling=split has a sum part, other poolings train as with 0
 
     def __post_init__(self) -> None:
@@ -92,6 +98,8 @@ class TrainerConfig:
         check(self.close_label_ms > 0, "trainer.close_label_ms", self.close_label_ms, "must be > 0")
         check(self.repel_weight >= 0, "trainer.repel_weight", self.repel_weight, "must be >= 0 (0: off)")
         check(self.follow_weight >= 0, "trainer.follow_weight", self.follow_weight, "must be >= 0 (0: off)")
+        check(self.shortfall_axes in SHORTFALL_AXES, "trainer.shortfall_axes", self.shortfall_axes,
+              f"must be one of {SHORTFALL_AXES}")
         check(self.warm_max_epochs >= 0, "trainer.warm_max_epochs", self.warm_max_epochs, "must be >= 0 (0: max_epochs)")
 
     def epochs(self, warm: bool) -> int:

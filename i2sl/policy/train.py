@@ -106,6 +106,15 @@ def follow_shortfall(mig: torch.Tensor, n_m: torch.Tensor | None, u_m: torch.Ten
     return tc.follow_weight * torch.relu(_take(n_m, rows) - (mig.float() * _take(u_m, rows)).sum(-1)) ** 2
 
 
+def shortfall_direction(labels: torch.Tensor, axes: str) -> tuple[torch.Tensor, torch.Tensor]:
+    """(R, 1) length and (R, 3) unit direction of the labels (R, 3) along which a shortfall is measured
+    (``trainer.shortfall_axes``): the whole vector (``xyz``) or its horizontal part (``xy``: z is 0 in
+    both, so the output's vertical part never counts against a horizontal shortfall). 0 where the label is."""
+    y = labels if axes == "xyz" else torch.cat([labels[:, :2], torch.zeros_like(labels[:, 2:])], dim=-1)
+    n = y.norm(dim=-1, keepdim=True)
+    return n, y / n.clamp(min=1e-9)
+
+
 def close_weights(label_reynolds: np.ndarray, weight: float, threshold_ms: float) -> torch.Tensor:
     """(R,) float32 loss weight per row: 1 + ``weight`` where the Reynolds label (R, 3) [m/s] is longer
     than ``threshold_ms`` (a neighbour close by: the separation term grows as 1/d), else 1."""
@@ -198,8 +207,10 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
     y_m = torch.from_numpy(data.label_migration.astype(np.float32)).to(device)
     y_r = torch.from_numpy(_clip(data.label_reynolds, tc.label_clip_ms).astype(np.float32)).to(device)
     row_w = close_weights(data.label_reynolds, tc.close_weight, tc.close_label_ms).to(device)  # (R,)
-    n_m = y_m.norm(dim=-1) if tc.follow_weight > 0 else None  # (R,) |migration label| (trainer.follow_weight)
-    u_m = y_m / n_m[:, None].clamp(min=1e-9) if n_m is not None else None  # (R, 3) its direction (0 where 0)
+    n_m = u_m = None  # (R,) |migration label| and (R, 3) its direction (trainer.follow_weight, shortfall_axes)
+    if tc.follow_weight > 0:
+        n_m, u_m = shortfall_direction(y_m, tc.shortfall_axes)
+        n_m = n_m[:, 0]
     split = model_cfg.pooling == "split"
     if split:  # F2's sum part and mean part, each against its own label
         if data.label_reynolds_sum is None:
@@ -207,8 +218,7 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
         y_s = torch.from_numpy(_clip(data.label_reynolds_sum, tc.label_clip_ms).astype(np.float32)).to(device)
         y_a = torch.from_numpy(_clip(data.label_reynolds - data.label_reynolds_sum,
                                      tc.label_clip_ms).astype(np.float32)).to(device)
-        n_s = y_s.norm(dim=-1, keepdim=True)  # (R, 1) |sum label|
-        u_s = y_s / n_s.clamp(min=1e-9)  # (R, 3) its direction (0 where the label is 0)
+        n_s, u_s = shortfall_direction(y_s, tc.shortfall_axes)  # (R, 1) |sum label|, (R, 3) its direction
     net = copy.deepcopy(init) if init is not None else I2SLNet(model_cfg, layout)
     with torch.no_grad():  # encode every row once (statistics and inputs alike); batches only gather
         ok_nb = received_mask(nb)  # (R, K) received (encode's sanitising reads the same mask)
