@@ -72,8 +72,9 @@ class TrainerConfig:
     follow_weight: float = 0.0  # extra loss on F1 falling short of its label along the label's direction, w * relu(|y| - p . y/|y|)^2 (a follower that may not know where the leader is still chases it at full speed; 0 = off)
     # the axes on which follow_weight and repel_weight measure a shortfall: "xyz" (the label's 3-D direction)
     # or "xy" (its horizontal part only; the vertical is then fitted by the plain squared error). Under a
-    # range-only radio "xyz" lets the net make up a horizontal shortfall it cannot avoid (no bearing) by an
-    # exaggerated vertical one, which it can (heights are in the messages): docs/platform.md
+    # range-only radio "xyz" makes up a horizontal shortfall the net cannot avoid (no bearing) with a vertical
+    # command larger than the label's (heights are in the messages), and that keeps the swarm apart; "xy"
+    # collides far more (docs/platform.md, "The vertical the risk-averse loss bends")
     shortfall_axes: str = "xyz"
     repel_weight: float = 0.0  # extra loss on F2's sum part falling short of its label along the label's direction, w * relu(|y| - p . y/|y|)^2 (risk-averse repulsion; 0 = off); only model.pooling=split has a sum part, other poolings train as with 0
 

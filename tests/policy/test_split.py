@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import torch
 
+from i2sl.errors import ConfigError
 from i2sl.flocking.config import FlockingConfig, ReynoldsSafeParams
 from i2sl.flocking.experts import expert_command
 from i2sl.policy.config import ModelConfig, TrainerConfig
@@ -160,3 +161,34 @@ def test_follow_weight_chases_an_unpredictable_leader_at_full_speed() -> None:
         out[w] = float(f1[:, 0].mean())  # along x, the direction every label shares
     assert abs(out[0.0] - 0.7) < 0.05
     assert out[8.0] > out[0.0] + 0.1
+
+
+def test_shortfall_in_the_plane_keeps_the_vertical_fit() -> None:
+    """A chase whose horizontal direction the readings cannot tell (±y, a coin toss) and a small
+    vertical part they can (always -0.1 m/s): measured in 3-D (shortfall_axes=xyz) the follow
+    shortfall is made up by an exaggerated descent (this loss's optimum is about -0.8 m/s); measured
+    in the plane (xy) the vertical is fitted by the squared error alone, at its label."""
+    data, _, _ = synthetic(4000, 5, seed=9)
+    rng = np.random.default_rng(10)
+    mig = np.zeros((len(data), 3), np.float32)
+    mig[:, 1] = np.where(rng.random(len(data)) < 0.5, 0.7, -0.7)
+    mig[:, 2] = -0.1
+    data.label_migration = mig
+    model = ModelConfig(name="set", history=1, hidden=16, layers=1, activation="silu", dropout=0.0,
+                        angle_encoding="sincos", pooling="split")
+    layout = FeatureLayout(encoding="sincos", history=1, followers=6, floor_dbm=FLOOR)
+    out = {}
+    for axes in ("xyz", "xy"):
+        trainer = TrainerConfig(lr=3e-3, batch_size=64, max_epochs=6, patience=6, threads=1, follow_weight=8.0,
+                                shortfall_axes=axes)
+        net = train_model(data, model, trainer, layout, seed=0).net
+        with torch.no_grad():
+            f1, _ = net(torch.from_numpy(data.leader)[:, None], torch.from_numpy(data.neighbours)[:, :, None])
+        out[axes] = float(f1[:, 2].mean())
+    assert out["xyz"] < -0.3
+    assert abs(out["xy"] + 0.1) < 0.05
+
+
+def test_shortfall_axes_is_checked() -> None:
+    with pytest.raises(ConfigError, match="trainer.shortfall_axes"):
+        TrainerConfig(shortfall_axes="z")
