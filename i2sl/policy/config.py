@@ -76,6 +76,7 @@ class TrainerConfig:
     # command larger than the label's (heights are in the messages), and that keeps the swarm apart; "xy"
     # collides far more (docs/platform.md, "The vertical the risk-averse loss bends")
     shortfall_axes: str = "xyz"
+    mirror_z: bool = False  # train on each window or its vertical mirror, a coin per window and batch (i2sl.policy.augment): a vertical response odd in the heights
     repel_weight: float = 0.0  # extra loss on F2's sum part falling short of its label along the label's direction, w * relu(|y| - p . y/|y|)^2 (risk-averse repulsion; 0 = off); only model.pooling=split has a sum part, other poolings train as with 0
 
     def __post_init__(self) -> None:

@@ -11,6 +11,7 @@ import numpy as np
 import torch
 
 from i2sl.policy.adam import FusedAdam
+from i2sl.policy.augment import flip_z, mirror_windows, z_mirror
 from i2sl.policy.config import ModelConfig, TrainerConfig
 from i2sl.policy.features import FeatureLayout, encode, received_mask
 from i2sl.policy.models import I2SLNet
@@ -236,6 +237,10 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
     # fused: one kernel for all parameters (the per-tensor Adam dominated small-batch steps); torch.optim's
     # Adam(fused=True) without torch.optim, which imports torch._dynamo (1-2 s of every training process)
     opt = FusedAdam(net.parameters(), lr=tc.lr, betas=(tc.beta1, tc.beta2), eps=tc.eps)
+    mirror = flips = None  # trainer.mirror_z: the mirror of the standardised inputs, and its own coins
+    if tc.mirror_z:
+        mirror = z_mirror(net.mean.cpu(), net.std.cpu(), layout.encoding, layout.messages)
+        flips = torch.Generator().manual_seed(int(rng.integers(2**62)))
     result = TrainResult(net=net, train_rows=len(tr_rows), val_rows=len(va_rows))
     # F1 and F2 are separate networks (paper §3.4): each ends with the weights of its own best epoch;
     # training stops when neither has improved for `patience` epochs
@@ -258,9 +263,15 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
             opt.lr = tc.lr * lr_factor(step, total, tc.warmup_steps, tc.schedule)
             rows = order[b * bs:(b + 1) * bs]
             w, lead_w, nb_w = gather_windows(e_all, widx, rows)  # (B, H), (B, H, C), (K, B, H, C)
+            flip = None
+            if mirror is not None:  # the loss is the same with both z flipped: flip the outputs, not the labels
+                flip = (torch.rand(len(rows), generator=flips) < 0.5).to(device)
+                lead_w, nb_w = mirror_windows(lead_w, flip, mirror), mirror_windows(nb_w, flip, mirror)
             if split:
                 with autocast:
                     mig, part_a, part_s = net.split_heads_kmajor(lead_w, nb_w, net.window_received(got, w, rows))
+                if flip is not None:
+                    mig, part_a, part_s = (flip_z(t, flip) for t in (mig, part_a, part_s))
                 err_m = ((mig.float() - _take(y_m, rows)) ** 2).sum(-1) + follow_shortfall(mig, n_m, u_m, rows, tc)  # (B,)
                 err_r = (((part_a.float() - _take(y_a, rows)) ** 2).sum(-1)
                          + ((part_s.float() - _take(y_s, rows)) ** 2).sum(-1))
@@ -273,6 +284,8 @@ def _train(data, model_cfg, tc, layout, rng, init, on_batch) -> TrainResult:  # 
             else:
                 with autocast:
                     mig, rey = net.heads_kmajor(lead_w, nb_w, net.window_received(got, w, rows))
+                if flip is not None:
+                    mig, rey = flip_z(mig, flip), flip_z(rey, flip)
                 if tc.close_weight > 0:  # weighted mean over the batch (close encounters count more)
                     rw = _take(row_w, rows)
                     wb = rw / rw.sum()
