@@ -191,6 +191,16 @@ class ReadingBuffer:
         return ReadingWindow(readings=self._buf[s + 1:s + h + 1].transpose(1, 2, 0, 3, 4))
 
 
+def takeoff_altitudes(altitude_m: float, spread_m: float, agents: int) -> np.ndarray:
+    """(N,) take-off altitudes [m]: the leader at ``altitude_m``, follower i of F at altitude_m +
+    spread_m (i/(F-1) - 1/2) (``sim.takeoff_spread_m``; every agent at ``altitude_m`` when 0 or F < 2)."""
+    out = np.full(agents, float(altitude_m))
+    f = agents - 1
+    if spread_m > 0 and f >= 2:
+        out[1:] += spread_m * (np.arange(f) / (f - 1) - 0.5)
+    return out
+
+
 def take_off(world: World, pos_ground: np.ndarray, rng: np.random.Generator) -> tuple[SwarmState, np.ndarray]:
     """Climb every agent to the take-off altitude under a simple position loop.
 
@@ -204,16 +214,17 @@ def take_off(world: World, pos_ground: np.ndarray, rng: np.random.Generator) -> 
     """
     sim = world.sim
     e = pos_ground.shape[0]
+    altitude = takeoff_altitudes(sim.takeoff_altitude_m, sim.takeoff_spread_m, pos_ground.shape[1])  # (N,)
     if sim.takeoff == "instant":
         pos = pos_ground.copy()
-        pos[..., 2] = sim.takeoff_altitude_m
+        pos[..., 2] = altitude
         return world.physics.hover(pos), np.zeros(e)
     start = pos_ground.copy()
     start[..., 2] = 0.0
     physics = world.physics.with_max_speed(np.full(start.shape[1], sim.takeoff_speed_ms))
     state = physics.hover(start)
     target = start.copy()
-    target[..., 2] = sim.takeoff_altitude_m
+    target[..., 2] = altitude
     done_at = np.full(e, np.nan)
     dt = sim.control_dt
     steps = int(np.ceil(sim.takeoff_timeout_s / dt))

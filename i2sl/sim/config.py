@@ -113,6 +113,9 @@ class SimConfig:
     takeoff: str = "fly"  # "fly" (climb from the ground under a position loop) or "instant" (start hovering)
     takeoff_speed_ms: float = 2.0  # climb speed during take-off [m/s]
     takeoff_timeout_s: float = 60.0  # give up the climb after this long [s]
+    # the followers' take-off altitudes spread by id: follower i of F to takeoff_altitude_m + spread (i/(F-1) - 1/2),
+    # the leader to takeoff_altitude_m (0: every agent at one altitude, the paper)
+    takeoff_spread_m: float = 0.0
     collision_distance_m: float = 0.5  # two centres closer than this collide [m] (about one IRIS width)
     # the platform's collision model: "sphere" (collision_distance_m) or "ellipsoid" (a pair collides when
     # |(dx / ellipsoid_xy_m, dy / ellipsoid_xy_m, dz / ellipsoid_z_m)| < 1: taller than wide, for downwash)
@@ -153,6 +156,8 @@ class SimConfig:
         check(self.takeoff_altitude_m > 0, "sim.takeoff_altitude_m", self.takeoff_altitude_m, "must be > 0")
         check(self.takeoff_speed_ms > 0, "sim.takeoff_speed_ms", self.takeoff_speed_ms, "must be > 0")
         check(self.takeoff_timeout_s > 0, "sim.takeoff_timeout_s", self.takeoff_timeout_s, "must be > 0")
+        check(0 <= self.takeoff_spread_m < 2 * self.takeoff_altitude_m, "sim.takeoff_spread_m", self.takeoff_spread_m,
+              f"must be >= 0 (0: off) and below twice sim.takeoff_altitude_m={self.takeoff_altitude_m} (the lowest follower above the ground)")
         check(self.floor_guard_m >= 0, "sim.floor_guard_m", self.floor_guard_m, "must be >= 0 (0: off)")
         check(self.floor_guard_k > 0, "sim.floor_guard_k", self.floor_guard_k, "must be > 0")
         check(self.floor_contact_m >= 0, "sim.floor_contact_m", self.floor_contact_m, "must be >= 0")

@@ -155,3 +155,19 @@ def test_the_crazyflie_expert_keeps_off_the_floor_only_with_the_guard(guard) -> 
         assert (lowest > 0.4).all() and (contacts == 0).all()
     else:
         assert (lowest < 0.0145).all() and (contacts > 0).all()
+
+
+def test_takeoff_spread_puts_each_follower_at_its_own_altitude_by_id() -> None:
+    from i2sl.rollout.world import take_off, takeoff_altitudes
+    from i2sl.sim.spawn import line_spawn
+
+    np.testing.assert_array_equal(takeoff_altitudes(1.0, 0.0, 6), np.ones(6))
+    np.testing.assert_allclose(takeoff_altitudes(1.0, 0.4, 6), [1.0, 0.8, 0.9, 1.0, 1.1, 1.2])
+    cfg = load_config(["platform=crazyflie", "sim.takeoff_spread_m=0.4"])[0]
+    world = world_from_config(cfg)
+    state, _ = take_off(world, line_spawn(2, cfg.swarm, 0.0), np.random.default_rng(0))
+    want = takeoff_altitudes(1.0, 0.4, state.pos.shape[1])  # the climb stops within 0.1 m of its target
+    np.testing.assert_allclose(state.pos[..., 2], np.broadcast_to(want, state.pos.shape[:2]), atol=0.1)
+    assert (np.diff(state.pos[0, 1:, 2]) > 0.05).all()  # no two followers at one height
+    with pytest.raises(Exception, match="sim.takeoff_spread_m"):
+        load_config(["platform=crazyflie", "sim.takeoff_spread_m=2.5"])
